@@ -1,0 +1,37 @@
+"""`python -m wamrc COMMAND ...`: the thesis' experiments and the gain design.
+
+Each command lives in its own module, which provides `configure(parser)` and `main(args)`;
+modules are imported only when their command runs, so `design` does not load MuJoCo.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+COMMANDS = {
+    "design": ("wamrc.design_cli", "LMI gain design of the repetitive controller, with its checks"),
+    "case1": ("wamrc.case1", "Case 1: the perfectly linearised joint (Table 1, Figs. 6, 9-11)"),
+    "case2": ("wamrc.case2", "Case 2: one WAM rollout in MuJoCo"),
+    "tables": ("wamrc.tables", "Case 2: regenerate Tables 2-5 and Figs. 14-34"),
+    "render": ("wamrc.render", "render a WAM rollout offscreen to images or a video"),
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m wamrc", description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    for name, (module_name, help_text) in COMMANDS.items():
+        sub = commands.add_parser(name, help=help_text, description=help_text)
+        sub.set_defaults(module_name=module_name)
+    arguments, rest = parser.parse_known_args(argv)
+    module = importlib.import_module(arguments.module_name)
+    sub_parser = argparse.ArgumentParser(prog=f"python -m wamrc {arguments.command}",
+                                         description=COMMANDS[arguments.command][1])
+    module.configure(sub_parser)
+    return int(module.main(sub_parser.parse_args(rest)) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,35 @@
+"""Controller gains shared by the controllers, the LMI design and the experiments.
+
+Sign convention of the repetitive controller (thesis eq. 140, errata): with e = r - y,
+u = -KP e - KD e' + Krc y_rc, so the thesis' gains (KP, KD, Krc) = (-8.90e3, -3.03e2, 2.38e3)
+mean u = 8900 e + 303 e' + 2380 y_rc. The augmented-state gain of eq. 144 is
+Kbar = [KP - Krc, KD, Krc].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class RepetitiveGains:
+    """KP, KD, Krc of the repetitive controller (eq. 140)."""
+
+    kp: float
+    kd: float
+    krc: float
+
+    @property
+    def kbar(self) -> tuple[float, float, float]:
+        """The augmented-state feedback gain Kbar = [KP - Krc, KD, Krc] (eq. 144)."""
+        return (self.kp - self.krc, self.kd, self.krc)
+
+    @classmethod
+    def from_kbar(cls, kbar: tuple[float, float, float]) -> "RepetitiveGains":
+        """KP = Kbar1 + Kbar3, KD = Kbar2, Krc = Kbar3 (after eq. 167)."""
+        k1, k2, k3 = (float(k) for k in kbar)
+        return cls(kp=k1 + k3, kd=k2, krc=k3)
+
+
+THESIS_GAINS = RepetitiveGains(kp=-8.90e3, kd=-3.03e2, krc=2.38e3)
+"""The gains printed in section 5.2 of the thesis."""
