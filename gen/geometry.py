@@ -39,12 +39,19 @@ def _fold(general: Any, c0: Any, s0: Any, when_zero: Any, when_quarter: Any) -> 
     return general
 
 
+def _length(value: float | sp.Expr) -> sp.Expr:
+    """A DH length as a SymPy number: exact 0, a Float, or a symbol as given (a Link built
+    directly with symbolic lengths, e.g. l1, l2 for a closed-form derivation)."""
+    if isinstance(value, sp.Basic):
+        return value
+    return sp.Integer(0) if value == 0 else sp.Float(value)
+
+
 def link_transform(link: Link, convention: str, q: Any, backend: Backend) -> Any:
     """The homogeneous transform ^{i-1}T_i of one DH row at joint value q (4x4)."""
     ct, st = joint_cos_sin(link, q, backend)
     ca_, sa = (backend.constant(v) for v in exact_cos_sin(link.alpha))
-    a = backend.constant(sp.Float(link.a) if link.a else sp.Integer(0))
-    d = backend.constant(sp.Float(link.d) if link.d else sp.Integer(0))
+    a, d = backend.constant(_length(link.a)), backend.constant(_length(link.d))
     if not link.revolute:
         d = d + q
     if convention == "modified":

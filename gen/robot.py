@@ -34,7 +34,10 @@ class RobotFileError(ValueError):
 
 @dataclass(frozen=True)
 class Link:
-    """One row of the DH table plus the link's inertial data (frame-i axes, about the COM)."""
+    """One row of the DH table plus the link's inertial data (frame-i axes, about the COM).
+
+    `load` always gives numbers. A Link built directly (bypassing validation) may hold SymPy
+    symbols for a, d, mass, com and inertia, for closed-form derivations on the SymPy back-end."""
 
     joint: str
     a: float
@@ -126,8 +129,10 @@ def _parse(path: Path, data: dict, sha256: str) -> Robot:
     convention = fields.choice(data, "convention", CONVENTIONS)
     gravity = fields.vector(data, "gravity", 3)
     rows = data.get("link")
-    if not isinstance(rows, list) or not rows or not all(isinstance(r, dict) for r in rows):
+    if not rows:
         raise RobotFileError(path, "link", "missing: at least one [[link]] table is required")
+    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+        raise RobotFileError(path, "link", f"must be an array of [[link]] tables, got {type(rows).__name__}")
     links = tuple(_parse_link(fields, row, f"link[{i + 1}]") for i, row in enumerate(rows))
     return Robot(name, convention, gravity, links, path, sha256)
 
@@ -157,7 +162,7 @@ def _parse_link(fields: "_Fields", row: dict, where: str) -> Link:
         transmission=fields.positive(row, "transmission", where) if "transmission" in row else None,
         limits=limits,
         effort=fields.positive(row, "effort", where) if "effort" in row else None,
-        rotor_inertia=fields.number(row, "rotor_inertia", where) if "rotor_inertia" in row else None,
+        rotor_inertia=fields.non_negative(row, "rotor_inertia", where) if "rotor_inertia" in row else None,
     )
 
 
@@ -221,6 +226,12 @@ class _Fields:
             raise RobotFileError(self.path, _dotted(where, key), f"must be positive, got {value}")
         return value
 
+    def non_negative(self, table: dict, key: str, where: str = "") -> float:
+        value = self.number(table, key, where)
+        if value < 0.0:
+            raise RobotFileError(self.path, _dotted(where, key), f"must not be negative, got {value}")
+        return value
+
     def vector(self, table: dict, key: str, size: int, where: str = "") -> tuple[float, ...]:
         value = self._get(table, key, where)
         if not isinstance(value, list) or len(value) != size:
@@ -228,7 +239,11 @@ class _Fields:
         return tuple(self.number(table, f"{key}[{k}]", where, item) for k, item in enumerate(value))
 
     def angle(self, table: dict, key: str, where: str = "") -> sp.Expr:
-        """A number (rad), or an exact string 'k*pi/n' such as '-pi/2', 'pi', '3*pi/4'."""
+        """A number (rad), or an exact string 'k*pi/n' such as '-pi/2', 'pi', '3*pi/4'.
+
+        Only the string form is exact (cos(-pi/2) = 0). A number is kept as the float it is,
+        never snapped to a nearby multiple of pi: 1.5707963267948966 gives cos = 6.1e-17,
+        which is what that float means; write "pi/2" for the exact right angle."""
         value = self._get(table, key, where)
         if isinstance(value, str):
             match = ANGLE_PATTERN.match(value)

@@ -1,0 +1,100 @@
+"""Render NAME_dynamics.h / NAME_dynamics.c from templates/ (Jinja2)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import jinja2
+
+import gen
+from gen.emit.instructions import CBody, translate
+from gen.robot import ROBOTS_DIR, Robot
+
+TEMPLATES_DIR = Path(__file__).resolve().parents[2] / "templates"
+DECLARATIONS_PER_LINE = 12
+SUMMARIES = {
+    "mass_matrix": "M(q): joint-space inertia matrix, symmetric positive definite (thesis eq. 20).",
+    "coriolis": "V(q, qd): Coriolis and centripetal torques, gravity excluded (thesis eq. 21, errata form).",
+    "gravity": "G(q): gravity torques (thesis eq. 22, errata sign).",
+    "inverse_dynamics": "tau = M(q) qdd + V(q, qd) + G(q) (thesis eq. 18).",
+}
+
+
+@dataclass(frozen=True)
+class CFunction:
+    """One emitted C function: its prototype, documentation and translated body."""
+
+    summary: str
+    signature: str
+    operations: str
+    body: CBody
+
+    @property
+    def declarations(self) -> list[str]:
+        registers = self.body.registers
+        return [
+            "double " + ", ".join(registers[k:k + DECLARATIONS_PER_LINE]) + ";"
+            for k in range(0, len(registers), DECLARATIONS_PER_LINE)
+        ]
+
+
+def signature(function: ca.Function) -> str:
+    """`void NAME(const double *q, ..., double *OUT[, const double *p])`: inputs, then outputs,
+    then the run-time parameter vector p last (the C API of the brief)."""
+    inputs = [name for name in function.name_in() if name != "p"]
+    parameters = [f"const double *{name}" for name in inputs] + [f"double *{name}" for name in function.name_out()]
+    if "p" in function.name_in():
+        parameters.append("const double *p")
+    return f"void {function.name()}({', '.join(parameters)})"
+
+
+def describe_operations(counts: dict[str, int]) -> str:
+    """`Operations: 12 add, 30 mul, ...` (gen.opcount's convention; zero counts left out)."""
+    used = [f"{count} {name}" for name, count in sorted(counts.items()) if count]
+    return "Operations: " + (", ".join(used) if used else "none")
+
+
+def regenerate_command(robot: Robot, runtime_parameters: bool) -> str:
+    shipped = robot.source.resolve().parent == ROBOTS_DIR.resolve()
+    target = robot.name if shipped else robot.source.name
+    return f"python -m gen {target}" + (" --runtime-parameters" if runtime_parameters else "")
+
+
+def _environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(TEMPLATES_DIR),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+
+
+def render(
+    prefix: str,
+    robot: Robot,
+    runtime_parameters: bool,
+    functions: dict[str, ca.Function],
+    operations: dict[str, dict[str, int]],
+) -> tuple[str, str]:
+    """The header and source text, functions in `functions`' order."""
+    emitted = [
+        CFunction(SUMMARIES[quantity], signature(function), describe_operations(operations[quantity]), translate(function))
+        for quantity, function in functions.items()
+    ]
+    context = dict(
+        prefix=prefix,
+        version=gen.__version__,
+        robot=robot,
+        runtime_parameters=runtime_parameters,
+        command=regenerate_command(robot, runtime_parameters),
+        gravity=", ".join(repr(g) for g in robot.gravity),
+        functions=emitted,
+    )
+    environment = _environment()
+    header = environment.get_template("dynamics.h.j2").render(context)
+    source = environment.get_template("dynamics.c.j2").render(context)
+    return header, source

@@ -1,0 +1,361 @@
+"""Recursive (Newton-Euler) dynamics on CasADi SX: the fast evaluation that gets emitted.
+
+The thesis derives M, V and G with the U_ij trace formulas (eqs. 4-22, see gen.trace); the
+same quantities follow, with far fewer operations, from the recursive Newton-Euler algorithm
+in link frames (Khalil & Kleinfinger's customised form). tests/test_recursive_equals_trace.py
+proves the two equal.
+
+Everything is written on 3-vectors of scalars (CasADi SX or Python floats). SX folds 0*x, 1*x,
+-1*x and x+0, so the exact zeros and ones of the DH rotations (alpha in {0, +-pi/2}) never
+become arithmetic; numeric inertial parameters are combined in Python floats before they touch
+SX.
+
+Internal form of the chain: every joint in Craig's (modified DH) form,
+    ^{j-1}T_j = Rx(alpha) Tx(a) Rz(theta) Tz(d),
+joint j turning (or sliding) about z_j, link j's parameters in frame j. A standard-DH robot is
+re-expressed in this form: frame j' = frame_{j-1} Rz(theta_j) Tz(d_j) carries link j, so joint j
+takes (alpha, a) of row j-1 and link j's parameters move from the distal frame j to j' by the
+constant transform Tx(a_j) Rx(alpha_j).
+
+Inertial parameters are the standard ones about the frame origin (m, first moment h = m c,
+inertia I about the origin), so no COM shifts appear. `base_parameters` regroups them
+(Khalil's grouping rules) so that most of them become exact zeros.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import casadi as ca
+
+from gen.geometry import exact_cos_sin, joint_cos_sin
+from gen.robot import PARAMETERS_PER_LINK, Robot
+from gen.symbolic import CASADI
+
+Scalar = Any  # ca.SX scalar or float
+Vec = tuple[Scalar, Scalar, Scalar]
+ZERO: Vec = (0.0, 0.0, 0.0)
+
+
+# --- 3-vector helpers --------------------------------------------------------------------
+
+def add(u: Vec, v: Vec) -> Vec:
+    return (u[0] + v[0], u[1] + v[1], u[2] + v[2])
+
+
+def sub(u: Vec, v: Vec) -> Vec:
+    return (u[0] - v[0], u[1] - v[1], u[2] - v[2])
+
+
+def scale(k: Scalar, v: Vec) -> Vec:
+    return (k * v[0], k * v[1], k * v[2])
+
+
+def cross(u: Vec, v: Vec) -> Vec:
+    return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+
+
+def dot(u: Vec, v: Vec) -> Scalar:
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+
+def mat_vec(m: Sequence[Sequence[Scalar]], v: Vec) -> Vec:
+    return tuple(m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2] for r in range(3))  # type: ignore[return-value]
+
+
+# --- inertial parameters -----------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Inertia:
+    """Standard parameters of one body in one frame: mass m, first moment h = m c, and the
+    inertia tensor about the frame ORIGIN (xx, xy, xz, yy, yz, zz)."""
+
+    m: Scalar
+    h: Vec
+    xx: Scalar
+    xy: Scalar
+    xz: Scalar
+    yy: Scalar
+    yz: Scalar
+    zz: Scalar
+
+    @classmethod
+    def from_standard(cls, p: Sequence[Scalar]) -> "Inertia":
+        """From Pinocchio's order [m, mcx, mcy, mcz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]."""
+        return cls(p[0], (p[1], p[2], p[3]), p[4], p[5], p[7], p[6], p[8], p[9])
+
+    def tensor(self) -> tuple[Vec, Vec, Vec]:
+        return ((self.xx, self.xy, self.xz), (self.xy, self.yy, self.yz), (self.xz, self.yz, self.zz))
+
+    def times(self, v: Vec) -> Vec:
+        """I v."""
+        return mat_vec(self.tensor(), v)
+
+    def __add__(self, other: "Inertia") -> "Inertia":
+        return Inertia(
+            self.m + other.m, add(self.h, other.h), self.xx + other.xx, self.xy + other.xy,
+            self.xz + other.xz, self.yy + other.yy, self.yz + other.yz, self.zz + other.zz,
+        )
+
+    def rotated(self, r: Sequence[Sequence[Scalar]]) -> "Inertia":
+        """The same body in a frame rotated by r (x_new = r x_old): h -> r h, I -> r I r^T."""
+        t = self.tensor()
+        rt = [mat_vec(t, (r[k][0], r[k][1], r[k][2])) for k in range(3)]  # rows of r I (as I r_k)
+        full = [[dot((r[a][0], r[a][1], r[a][2]), rt[b]) for b in range(3)] for a in range(3)]
+        return Inertia(self.m, mat_vec(r, self.h), full[0][0], full[0][1], full[0][2],
+                       full[1][1], full[1][2], full[2][2])
+
+    def rotated_z(self, c: Scalar, s: Scalar, c2: Scalar, s2: Scalar) -> "Inertia":
+        """Rotated by Rz(theta), given cos, sin of theta and 2 theta: the in-plane block turns by
+        2 theta (8 multiplications instead of the 27 of a general rotation)."""
+        mean, half_diff = 0.5 * (self.xx + self.yy), 0.5 * (self.xx - self.yy)
+        a, b = half_diff * c2 - self.xy * s2, half_diff * s2 + self.xy * c2
+        return Inertia(
+            self.m, (c * self.h[0] - s * self.h[1], s * self.h[0] + c * self.h[1], self.h[2]),
+            mean + a, b, c * self.xz - s * self.yz, mean - a, s * self.xz + c * self.yz, self.zz,
+        )
+
+    def translated(self, r: Vec) -> "Inertia":
+        """The same body about an origin moved by -r (x_new = x_old + r): h -> h + m r,
+        I -> I - m [r]x^2 - ([r]x [h]x + [h]x [r]x)."""
+        h, m = self.h, self.m
+        rh = dot(r, h)
+        mr = scale(m, r)
+        # -m [r]^2 = m (|r|^2 1 - r r^T); -([r][h]+[h][r]) = 2 (r.h) 1 - r h^T - h r^T
+        rr = (r[0] * mr[0], r[1] * mr[1], r[2] * mr[2])
+        diag = (rr[1] + rr[2] + 2.0 * (rh - r[0] * h[0]), rr[0] + rr[2] + 2.0 * (rh - r[1] * h[1]),
+                rr[0] + rr[1] + 2.0 * (rh - r[2] * h[2]))
+        off = lambda a, b: -(r[a] * mr[b]) - (r[a] * h[b] + h[a] * r[b])  # noqa: E731
+        return Inertia(
+            m, add(h, mr), self.xx + diag[0], self.xy + off(0, 1), self.xz + off(0, 2),
+            self.yy + diag[1], self.yz + off(1, 2), self.zz + diag[2],
+        )
+
+
+# --- the chain in internal (Craig) form -----------------------------------------------------
+
+@dataclass(frozen=True)
+class Joint:
+    """^{j-1}T_j = Rx(alpha) Tx(a) Rz(theta) Tz(d); for a prismatic joint d = d + q."""
+
+    revolute: bool
+    cos_alpha: float
+    sin_alpha: float
+    a: float
+    d: float
+
+
+@dataclass(frozen=True)
+class JointState:
+    """A joint's transform at the current q: cos/sin of theta and the origin p_j in frame j-1."""
+
+    joint: Joint
+    c: Scalar
+    s: Scalar
+    p: Vec
+
+    def to_child(self, v: Vec) -> Vec:
+        """^jR_{j-1} v = Rz(-theta) Rx(-alpha) v."""
+        ca_, sa = self.joint.cos_alpha, self.joint.sin_alpha
+        u = (v[0], ca_ * v[1] + sa * v[2], ca_ * v[2] - sa * v[1])
+        return (self.c * u[0] + self.s * u[1], self.c * u[1] - self.s * u[0], u[2])
+
+    def to_parent(self, v: Vec) -> Vec:
+        """^{j-1}R_j v = Rx(alpha) Rz(theta) v."""
+        ca_, sa = self.joint.cos_alpha, self.joint.sin_alpha
+        u = (self.c * v[0] - self.s * v[1], self.s * v[0] + self.c * v[1], v[2])
+        return (u[0], ca_ * u[1] - sa * u[2], sa * u[1] + ca_ * u[2])
+
+    def alpha_rotation(self) -> tuple[Vec, Vec, Vec]:
+        ca_, sa = self.joint.cos_alpha, self.joint.sin_alpha
+        return ((1.0, 0.0, 0.0), (0.0, ca_, -sa), (0.0, sa, ca_))
+
+
+def _cos_sin(angle) -> tuple[float, float]:
+    c, s = exact_cos_sin(angle)
+    return float(c), float(s)
+
+
+def chain(robot: Robot) -> tuple[list[Joint], list[tuple[float, float]]]:
+    """The joints in internal Craig form and each joint's constant (cos, sin) of theta_0.
+    (theta_0 of a revolute joint is applied through gen.geometry.joint_cos_sin.)"""
+    joints, offsets = [], []
+    for j, link in enumerate(robot.links):
+        if robot.convention == "modified":
+            alpha, a = link.alpha, link.a
+        else:
+            previous = robot.links[j - 1] if j else None
+            alpha, a = (previous.alpha, previous.a) if previous else (0, 0.0)
+        ca_, sa = _cos_sin(alpha)
+        joints.append(Joint(link.revolute, ca_, sa, float(a), float(link.d)))
+        offsets.append(_cos_sin(link.theta))
+    return joints, offsets
+
+
+def link_inertias(robot: Robot, p: Sequence[Scalar]) -> list[Inertia]:
+    """Each link's standard parameters (slice of p) expressed in its internal frame."""
+    bodies = [Inertia.from_standard(p[PARAMETERS_PER_LINK * j:PARAMETERS_PER_LINK * (j + 1)])
+              for j in range(robot.ndof)]
+    if robot.convention == "modified":
+        return bodies
+    moved = []
+    for link, body in zip(robot.links, bodies):
+        # frame j (distal) in frame j': Tx(a_j) Rx(alpha_j)
+        ca_, sa = _cos_sin(link.alpha)
+        rotation = ((1.0, 0.0, 0.0), (0.0, ca_, -sa), (0.0, sa, ca_))
+        moved.append(body.rotated(rotation).translated((float(link.a), 0.0, 0.0)))
+    return moved
+
+
+def joint_states(robot: Robot, joints: Sequence[Joint], q: Sequence[Scalar]) -> list[JointState]:
+    states = []
+    for link, joint, qj in zip(robot.links, joints, q):
+        c, s = joint_cos_sin(link, qj, CASADI)
+        d = joint.d if joint.revolute else joint.d + qj
+        states.append(JointState(joint, c, s, (joint.a, -joint.sin_alpha * d, joint.cos_alpha * d)))
+    return states
+
+
+# --- algorithms ----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Spin:
+    """Khalil's matrix U = [wd]x + [w]x [w]x of one link, so that wd x v + w x (w x v) = U v
+    costs 3 multiplications per non-zero entry of v once the 6 products w_a w_b are formed.
+    `diagonal` holds minus U's diagonal (sums of squares), `upper`/`lower` the off-diagonal."""
+
+    diagonal: Vec
+    upper: Vec  # U01, U02, U12
+    lower: Vec  # U10, U20, U21
+
+    @classmethod
+    def of(cls, w: Vec, wd: Vec) -> "Spin":
+        xx, yy, zz = w[0] * w[0], w[1] * w[1], w[2] * w[2]
+        xy, xz, yz = w[0] * w[1], w[0] * w[2], w[1] * w[2]
+        return cls((yy + zz, xx + zz, xx + yy), (xy - wd[2], xz + wd[1], yz - wd[0]),
+                   (xy + wd[2], xz - wd[1], yz + wd[0]))
+
+    def times(self, v: Vec) -> Vec:
+        (u01, u02, u12), (u10, u20, u21), d = self.upper, self.lower, self.diagonal
+        return (u01 * v[1] + u02 * v[2] - d[0] * v[0],
+                u10 * v[0] + u12 * v[2] - d[1] * v[1],
+                u20 * v[0] + u21 * v[1] - d[2] * v[2])
+
+
+def inverse_dynamics(states: Sequence[JointState], bodies: Sequence[Inertia], qd, qdd,
+                     gravity: Vec) -> list[Scalar]:
+    """Recursive Newton-Euler in link frames (Khalil & Kleinfinger's customised form);
+    tau = M qdd + V + G. Gravity enters as the base acceleration -g (g is the gravitational
+    acceleration), so no link needs a separate gravity term."""
+    n = len(states)
+    w, wd, vd = ZERO, ZERO, scale(-1.0, gravity)
+    spin = Spin.of(w, wd)
+    forces, moments = [], []
+    for j, (state, body) in enumerate(zip(states, bodies)):
+        # origin j: vd_j = R^T (vd_{j-1} + U_{j-1} p_j) (+ 2 w x qd z + qdd z if prismatic)
+        vd = state.to_child(add(vd, spin.times(state.p)))
+        w_parent = state.to_child(w)
+        wd_parent = state.to_child(wd)
+        if state.joint.revolute:
+            w = (w_parent[0], w_parent[1], w_parent[2] + qd[j])
+            wd = (wd_parent[0] + w_parent[1] * qd[j], wd_parent[1] - w_parent[0] * qd[j], wd_parent[2] + qdd[j])
+        else:
+            w, wd = w_parent, wd_parent
+            vd = add(vd, (2.0 * (w[1] * qd[j]), -2.0 * (w[0] * qd[j]), qdd[j]))
+        spin = Spin.of(w, wd)
+        # F_j = m vd + U h,  N_j = I wd + w x (I w) + h x vd
+        forces.append(add(scale(body.m, vd), spin.times(body.h)))
+        moments.append(add(add(body.times(wd), cross(w, body.times(w))), cross(body.h, vd)))
+    tau: list[Scalar] = [0.0] * n
+    f, nm = ZERO, ZERO
+    for j in reversed(range(n)):
+        if j + 1 < n:
+            child = states[j + 1]
+            rf = child.to_parent(f)
+            nm = add(moments[j], add(child.to_parent(nm), cross(child.p, rf)))
+            f = add(forces[j], rf)
+        else:
+            f, nm = forces[j], moments[j]
+        tau[j] = nm[2] if states[j].joint.revolute else f[2]
+    return tau
+
+
+def mass_matrix(states: Sequence[JointState], bodies: Sequence[Inertia]) -> list[list[Scalar]]:
+    """Composite-rigid-body algorithm with composite inertias in link frames."""
+    n = len(states)
+    composite: list[Inertia] = list(bodies)
+    for j in reversed(range(1, n)):
+        state = states[j]
+        c2, s2 = state.c * state.c - state.s * state.s, 2.0 * (state.c * state.s)
+        moved = composite[j].rotated_z(state.c, state.s, c2, s2).rotated(state.alpha_rotation()).translated(state.p)
+        composite[j - 1] = composite[j - 1] + moved
+    m: list[list[Scalar]] = [[0.0] * n for _ in range(n)]
+    for j in range(n):
+        body = composite[j]
+        if states[j].joint.revolute:
+            f, nm = (-body.h[1], body.h[0], 0.0), (body.xz, body.yz, body.zz)
+        else:
+            f, nm = (0.0, 0.0, body.m), (body.h[1], -body.h[0], 0.0)
+        for k in range(j, -1, -1):
+            if k < j:
+                child = states[k + 1]
+                f_parent = child.to_parent(f)
+                nm = add(child.to_parent(nm), cross(child.p, f_parent))
+                f = f_parent
+            m[k][j] = m[j][k] = nm[2] if states[k].joint.revolute else f[2]
+    return m
+
+
+def gravity_torques(states: Sequence[JointState], bodies: Sequence[Inertia], gravity: Vec) -> list[Scalar]:
+    """G from composite masses and first moments: G_j = -z_j . (h^c_j x g_j) (revolute) or
+    -m^c_j z_j . g_j (prismatic), g_j the gravitational acceleration in frame j."""
+    n = len(states)
+    g_frames, g = [], gravity
+    for state in states:
+        g = state.to_child(g)
+        g_frames.append(g)
+    out: list[Scalar] = [0.0] * n
+    mass, h = 0.0, ZERO
+    for j in reversed(range(n)):
+        if j + 1 < n:
+            child = states[j + 1]
+            h = add(child.to_parent(h), scale(mass, child.p))
+        mass, h = bodies[j].m + mass, add(bodies[j].h, h)
+        g = g_frames[j]
+        out[j] = -(h[0] * g[1] - h[1] * g[0]) if states[j].joint.revolute else -(mass * g[2])
+    return out
+
+
+
+def base_parameters(joints: Sequence[Joint], offsets: Sequence[tuple[float, float]],
+                    bodies: Sequence[Inertia]) -> list[Inertia]:
+    """Regroup the inertial parameters (Khalil & Kleinfinger's grouping rules) without changing
+    tau(q, qd, qdd) for any state or gravity, hence without changing M, V or G.
+
+    A part of body j that joint j's motion leaves invariant moves exactly like body j-1, so it
+    can be added to body j-1 (expressed in frame j-1 by the joint's constant transform):
+    revolute joint: mass m, first moment (0, 0, h_z) and inertia diag(I_yy, I_yy, 0) are
+    invariant under Rz(q); prismatic joint: the inertia (with zero mass and first moment) is
+    invariant under Tz(q). What moves off body 1 moves onto the fixed base and vanishes. The
+    removed entries become exact zeros, which the recursions then never multiply.
+    """
+    grouped = list(bodies)
+    for j in reversed(range(len(grouped))):
+        joint, body = joints[j], grouped[j]
+        if joint.revolute:
+            moving = Inertia(body.m, (0.0, 0.0, body.h[2]), body.yy, 0.0, 0.0, body.yy, 0.0, 0.0)
+            grouped[j] = Inertia(0.0, (body.h[0], body.h[1], 0.0), body.xx - body.yy, body.xy, body.xz,
+                                 0.0, body.yz, body.zz)
+            in_parent = moving
+        else:
+            moving = Inertia(0.0, ZERO, body.xx, body.xy, body.xz, body.yy, body.yz, body.zz)
+            grouped[j] = Inertia(body.m, body.h, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            c0, s0 = offsets[j]
+            in_parent = moving.rotated(((c0, -s0, 0.0), (s0, c0, 0.0), (0.0, 0.0, 1.0)))
+        if j == 0:
+            continue
+        alpha = ((1.0, 0.0, 0.0), (0.0, joint.cos_alpha, -joint.sin_alpha), (0.0, joint.sin_alpha, joint.cos_alpha))
+        origin = (joint.a, -joint.sin_alpha * joint.d, joint.cos_alpha * joint.d)
+        grouped[j - 1] = grouped[j - 1] + in_parent.rotated(alpha).translated(origin)
+    return grouped

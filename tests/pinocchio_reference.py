@@ -1,0 +1,202 @@
+"""Test support: independent reference models in Pinocchio.
+
+Two independent paths to a Pinocchio model, neither of which uses gen.geometry:
+
+* :func:`model_from_robot` builds a ``pin.Model`` from a gen Robot: joint placements from the
+  DH parameters with plain numpy rotations, ``JointModelRZ`` / ``JointModelPZ``, and each link's
+  ``pin.Inertia(mass, com, tensor)`` placed in its joint frame.
+* :func:`urdf_model` loads a vendor URDF from example-robot-data directly
+  (``pin.buildModelFromXML``), optionally with sub-trees (the Panda's hand and fingers) removed
+  from the URDF text first, so that nothing is merged into the last arm link.
+
+It also carries the conversion URDF link frame -> DH frame i used to write
+gen/robots/{panda,ur5}.toml (:func:`urdf_inertias_in_dh_frames`), so the committed robot files
+are checked against the URDFs by the same code that converted them.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from gen.robot import Link, Robot
+
+ROBOTS_SHARE = Path(pin.__file__).parents[4] / "share" / "example-robot-data" / "robots"
+PANDA_URDF = ROBOTS_SHARE / "panda_description" / "urdf" / "panda.urdf"
+UR5_URDF = ROBOTS_SHARE / "ur_description" / "urdf" / "ur5_robot.urdf"
+PANDA_HAND_LINKS = ("panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger")
+
+
+def rot_x(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_z(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def homogeneous(rotation: np.ndarray, translation) -> np.ndarray:
+    transform = np.eye(4)
+    transform[:3, :3], transform[:3, 3] = rotation, translation
+    return transform
+
+
+def _tx(x: float) -> np.ndarray:
+    return homogeneous(np.eye(3), [x, 0.0, 0.0])
+
+
+def _tz(z: float) -> np.ndarray:
+    return homogeneous(np.eye(3), [0.0, 0.0, z])
+
+
+def _rx(angle: float) -> np.ndarray:
+    return homogeneous(rot_x(angle), np.zeros(3))
+
+
+def _rz(angle: float) -> np.ndarray:
+    return homogeneous(rot_z(angle), np.zeros(3))
+
+
+def dh_constant_part(link: Link, convention: str) -> np.ndarray:
+    """The joint-independent part of a DH row.
+
+    Standard: ^{i-1}T_i = Rz(q) [Rz(theta) Tz(d) Tx(a) Rx(alpha)]  (Rz, Tz commute; prismatic:
+    Tz(q) in front). Modified (Craig): ^{i-1}T_i = [Rx(alpha) Tx(a) Rz(theta) Tz(d)] Rz(q)
+    (prismatic: Tz(q) at the end). This returns the bracket.
+    """
+    theta, alpha = float(link.theta), float(link.alpha)
+    if convention == "standard":
+        return _rz(theta) @ _tz(link.d) @ _tx(link.a) @ _rx(alpha)
+    return _rx(alpha) @ _tx(link.a) @ _rz(theta) @ _tz(link.d)
+
+
+def joint_motion(link: Link, q: float) -> np.ndarray:
+    return _rz(q) if link.revolute else _tz(q)
+
+
+def dh_frames(robot: Robot, q) -> list[np.ndarray]:
+    """Base-frame poses ^0T_1 ... ^0T_N of the DH link frames, plain numpy."""
+    pose, frames = np.eye(4), []
+    for link, qi in zip(robot.links, q):
+        constant, motion = dh_constant_part(link, robot.convention), joint_motion(link, float(qi))
+        pose = pose @ (motion @ constant if robot.convention == "standard" else constant @ motion)
+        frames.append(pose)
+    return frames
+
+
+def link_inertia(link: Link) -> pin.Inertia:
+    """Link i's spatial inertia expressed in DH frame i."""
+    return pin.Inertia(link.mass, np.array(link.com), np.array(link.inertia_tensor()))
+
+
+def model_from_robot(robot: Robot, inertias: list[pin.Inertia] | None = None) -> pin.Model:
+    """A Pinocchio model of `robot` built directly from its DH table.
+
+    Pinocchio's joint i frame moves with q_i. Standard DH: joint i sits at DH frame i-1 (its
+    axis is z_{i-1}); the placement of joint i in joint i-1's frame is link i-1's constant part,
+    and link i's inertia (given in frame i = joint frame * constant part) is moved into the joint
+    frame by that constant part. Modified DH: joint i's frame is DH frame i, its placement in
+    joint i-1's frame is the constant part, and the inertia is used as it is.
+    `inertias` overrides the robot file's inertias (each expressed in DH frame i).
+    """
+    inertias = inertias if inertias is not None else [link_inertia(link) for link in robot.links]
+    model = pin.Model()
+    model.name = robot.name
+    model.gravity.linear = np.array(robot.gravity, dtype=float)
+    parent, previous_constant = 0, np.eye(4)
+    for i, (link, inertia) in enumerate(zip(robot.links, inertias), start=1):
+        constant = dh_constant_part(link, robot.convention)
+        if robot.convention == "standard":
+            placement, in_joint_frame = previous_constant, pin.SE3(constant).act(inertia)
+        else:
+            placement, in_joint_frame = constant, inertia
+        joint = pin.JointModelRZ() if link.revolute else pin.JointModelPZ()
+        parent = model.addJoint(parent, joint, pin.SE3(placement), f"joint{i}")
+        model.appendBodyToJoint(parent, in_joint_frame, pin.SE3.Identity())
+        previous_constant = constant
+    return model
+
+
+def inertias_from_parameters(p) -> list[pin.Inertia]:
+    """Spatial inertias from the 10-per-link standard-parameter vector (Pinocchio's order)."""
+    p = np.asarray(p, dtype=float).reshape(-1, 10)
+    return [pin.Inertia.FromDynamicParameters(row) for row in p]
+
+
+# The UR URDFs write the joint-origin angles pi/2 and pi to 12 significant digits
+# (1.57079632679 is 4.9e-12 short of pi/2), which alone moves the UR5's torques by ~1e-10
+# relative; these are the exact angles the vendor means (the DH table's alpha = pi/2).
+ROUNDED_ANGLES = {
+    "1.57079632679": repr(np.pi / 2), "-1.57079632679": repr(-np.pi / 2),
+    "3.14159265359": repr(np.pi), "-3.14159265359": repr(-np.pi),
+}
+
+
+def urdf_text_without(urdf: Path, removed_links: tuple[str, ...]) -> str:
+    """The URDF's XML with the named links and every joint touching them removed, and the
+    12-digit angles of joint origins (`rpy`) replaced by full-precision ones (ROUNDED_ANGLES)."""
+    tree = ElementTree.parse(urdf)
+    root = tree.getroot()
+    for origin in root.iter("origin"):
+        if origin.get("rpy"):
+            origin.set("rpy", " ".join(ROUNDED_ANGLES.get(v, v) for v in origin.get("rpy").split()))
+    for element in list(root):
+        if element.tag == "link" and element.get("name") in removed_links:
+            root.remove(element)
+        elif element.tag == "joint" and (
+            element.find("parent").get("link") in removed_links
+            or element.find("child").get("link") in removed_links
+        ):
+            root.remove(element)
+    return ElementTree.tostring(root, encoding="unicode")
+
+
+def urdf_model(urdf: Path, removed_links: tuple[str, ...] = ()) -> pin.Model:
+    """Pinocchio's own URDF parser on the vendor file (fixed-joint children are merged into
+    their parent body, which is why the Panda hand must be removed before parsing)."""
+    return pin.buildModelFromXML(urdf_text_without(urdf, removed_links))
+
+
+def panda_arm_urdf_model() -> pin.Model:
+    return urdf_model(PANDA_URDF, PANDA_HAND_LINKS)
+
+
+def ur5_urdf_model() -> pin.Model:
+    return urdf_model(UR5_URDF)
+
+
+def urdf_to_dh_transforms(robot: Robot, model: pin.Model, q) -> list[np.ndarray]:
+    """^{F_i}T_{J_i}: URDF joint (link) frame i seen from DH frame i, at joint vector q.
+
+    DH frame 0 is taken to coincide with the URDF model's universe frame up to the rotation
+    `base_to_dh0` handled by the caller (see :func:`dh_base_in_urdf`)."""
+    data = model.createData()
+    pin.forwardKinematics(model, data, np.asarray(q, dtype=float))
+    base = dh_base_in_urdf(robot)
+    return [
+        np.linalg.inv(base @ frame) @ data.oMi[i + 1].homogeneous
+        for i, frame in enumerate(dh_frames(robot, q))
+    ]
+
+
+def dh_base_in_urdf(robot: Robot) -> np.ndarray:
+    """Pose of DH frame 0 in the URDF world frame.
+
+    Panda: the URDF link-0 frame is Franka's DH base frame. UR5: Universal Robots' DH base is
+    the URDF's `base` frame, i.e. `base_link` turned by pi about z (joint
+    `base_link-base_fixed_joint`)."""
+    return _rz(np.pi) if robot.name == "ur5" else np.eye(4)
+
+
+def urdf_inertias_in_dh_frames(robot: Robot, model: pin.Model, q=None) -> list[pin.Inertia]:
+    """Each URDF body's inertia expressed in DH frame i (for a constant URDF->DH transform)."""
+    q = np.zeros(model.nq) if q is None else q
+    return [
+        pin.SE3(transform).act(model.inertias[i + 1])
+        for i, transform in enumerate(urdf_to_dh_transforms(robot, model, q))
+    ]

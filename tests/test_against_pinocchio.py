@@ -1,0 +1,169 @@
+"""Our generated dynamics equal Pinocchio's (issue 2's proof).
+
+Reference values come from Pinocchio models built by paths that share no code with gen:
+tests/pinocchio_reference.py (DH table -> numpy placements -> pin.Model) and, for the robots we
+did not write (Panda, UR5), the vendor URDFs parsed by Pinocchio itself. For each robot and
+each of STATES seeded random states (q, qd, qdd) every quantity must agree to RELATIVE:
+
+    M   = crba (upper triangle, symmetrised)       V   = nonLinearEffects - G
+    G   = computeGeneralizedGravity                tau = rnea(q, qd, qdd)
+
+with the relative error of one quantity at one state ||ours - reference|| / ||reference||
+(Frobenius norm for M). The largest error seen is in each assertion message.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import pinocchio_reference as ref
+from gen.model import QUANTITIES, build_model
+from gen.robot import Robot, load
+
+RELATIVE = 1e-10
+STATES = 100
+TEST_ROBOTS = Path(__file__).parent / "robots"
+ROBOTS = {
+    "wam7": "wam7",
+    "panda": "panda",
+    "ur5": "ur5",
+    "prismatic_standard": TEST_ROBOTS / "prismatic_standard.toml",
+    "prismatic_modified": TEST_ROBOTS / "prismatic_modified.toml",
+}
+OUTPUT = {"mass_matrix": "M", "coriolis": "V", "gravity": "G", "inverse_dynamics": "tau"}
+INPUTS = {"mass_matrix": ("q",), "coriolis": ("q", "qd"), "gravity": ("q",), "inverse_dynamics": ("q", "qd", "qdd")}
+
+
+def random_states(robot: Robot, seed: int) -> dict[str, np.ndarray]:
+    """STATES rows of q (inside the joint limits where the file gives them), qd and qdd."""
+    rng = np.random.default_rng(seed)
+    low = np.array([link.limits[0] if link.limits else -np.pi for link in robot.links])
+    high = np.array([link.limits[1] if link.limits else np.pi for link in robot.links])
+    return {
+        "q": rng.uniform(low, high, (STATES, robot.ndof)),
+        "qd": rng.uniform(-2.0, 2.0, (STATES, robot.ndof)),
+        "qdd": rng.uniform(-5.0, 5.0, (STATES, robot.ndof)),
+    }
+
+
+def pinocchio_values(model: pin.Model, states: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    data = model.createData()
+    values = {quantity: [] for quantity in QUANTITIES}
+    for q, qd, qdd in zip(states["q"], states["qd"], states["qdd"]):
+        upper = pin.crba(model, data, q).copy()
+        gravity = pin.computeGeneralizedGravity(model, data, q).copy()
+        values["mass_matrix"].append(np.triu(upper) + np.triu(upper, 1).T)
+        values["gravity"].append(gravity)
+        values["coriolis"].append(pin.nonLinearEffects(model, data, q, qd) - gravity)
+        values["inverse_dynamics"].append(pin.rnea(model, data, q, qd, qdd).copy())
+    return {quantity: np.array(rows) for quantity, rows in values.items()}
+
+
+def casadi_values(functions: dict[str, ca.Function], states: dict[str, np.ndarray], p=None) -> dict[str, np.ndarray]:
+    """Evaluate each CasADi Function on all states at once (Function.map)."""
+    values = {}
+    for quantity in QUANTITIES:
+        function = functions[quantity]
+        arguments = {name: states[name].T for name in INPUTS[quantity]}
+        if p is not None:
+            arguments["p"] = np.tile(np.asarray(p, dtype=float)[:, None], (1, STATES))
+        result = np.array(function.map(STATES)(**arguments)[OUTPUT[quantity]])
+        ndof = states["q"].shape[1]
+        if quantity == "mass_matrix":
+            values[quantity] = result.reshape(ndof, STATES, ndof).transpose(1, 0, 2)
+        else:
+            values[quantity] = result.T
+    return values
+
+
+def relative_errors(ours: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    axes = tuple(range(1, reference.ndim))
+    scale = np.sqrt((reference ** 2).sum(axis=axes))
+    assert np.all(scale > 0.0), "a reference value is exactly zero; relative error undefined"
+    return np.sqrt(((ours - reference) ** 2).sum(axis=axes)) / scale
+
+
+def assert_agree(ours: dict[str, np.ndarray], reference: dict[str, np.ndarray], what: str) -> dict[str, float]:
+    worst = {quantity: float(relative_errors(ours[quantity], reference[quantity]).max()) for quantity in QUANTITIES}
+    failing = {quantity: error for quantity, error in worst.items() if not error <= RELATIVE}
+    assert not failing, f"{what}: max relative error {failing} exceeds {RELATIVE} (all: {worst})"
+    return worst
+
+
+@pytest.fixture(scope="module", params=sorted(ROBOTS))
+def robot(request) -> Robot:
+    return load(ROBOTS[request.param])
+
+
+def test_reference_model_carries_the_dh_frames(robot):
+    """The reference itself: Pinocchio's joint frames (times link i's constant DH part, for
+    standard DH) are the numpy DH frames."""
+    model = ref.model_from_robot(robot)
+    data = model.createData()
+    for q in random_states(robot, seed=0)["q"][:10]:
+        pin.forwardKinematics(model, data, q)
+        for i, (link, frame) in enumerate(zip(robot.links, ref.dh_frames(robot, q)), start=1):
+            joint = data.oMi[i].homogeneous
+            if robot.convention == "standard":
+                joint = joint @ ref.dh_constant_part(link, robot.convention)
+            np.testing.assert_allclose(joint, frame, rtol=0, atol=1e-14)
+
+
+def test_reference_dh_frames_of_the_wam_at_zero():
+    """wam7.md's forward-kinematics sanity values at q = 0 (d7 = 0.06)."""
+    origins = [frame[:3, 3] for frame in ref.dh_frames(load("wam7"), np.zeros(7))]
+    expected = {3: (0.045, 0, 0.55), 4: (0, 0, 0.55), 5: (0, 0, 0.85), 6: (0, 0, 0.85), 7: (0, 0, 0.91)}
+    for i, origin in expected.items():
+        np.testing.assert_allclose(origins[i - 1], origin, rtol=0, atol=1e-15)
+
+
+def test_constant_model_equals_pinocchio_from_dh(robot):
+    states = random_states(robot, seed=1)
+    ours = casadi_values(build_model(robot).functions, states)
+    assert_agree(ours, pinocchio_values(ref.model_from_robot(robot), states), f"{robot.name} constant model")
+
+
+def test_parameter_vector_is_pinocchios_dynamic_parameters(robot):
+    expected = np.concatenate([ref.link_inertia(link).toDynamicParameters() for link in robot.links])
+    np.testing.assert_allclose(robot.standard_parameters(), expected, rtol=1e-15, atol=1e-15)
+
+
+def test_parameter_model_with_standard_parameters_equals_pinocchio(robot):
+    states = random_states(robot, seed=2)
+    ours = casadi_values(build_model(robot, runtime_parameters=True).functions, states, robot.standard_parameters())
+    assert_agree(ours, pinocchio_values(ref.model_from_robot(robot), states), f"{robot.name} p = standard")
+
+
+def test_parameter_model_with_perturbed_parameters_equals_pinocchio(robot):
+    """Other (physical) inertias: mass x U(0.5, 2), COM moved by up to 5 cm, tensor about the COM
+    rotated and its principal moments scaled; p is Pinocchio's toDynamicParameters of them."""
+    rng = np.random.default_rng(3)
+    perturbed = []
+    for link in robot.links:
+        rotation = pin.exp3(rng.normal(0.0, 0.5, 3))
+        tensor = rotation @ (np.array(link.inertia_tensor()) * rng.uniform(0.8, 1.25)) @ rotation.T
+        com = np.array(link.com) + rng.uniform(-0.05, 0.05, 3)
+        perturbed.append(pin.Inertia(link.mass * rng.uniform(0.5, 2.0), com, tensor))
+    p = np.concatenate([inertia.toDynamicParameters() for inertia in perturbed])
+    assert not np.allclose(p, robot.standard_parameters())
+    states = random_states(robot, seed=4)
+    ours = casadi_values(build_model(robot, runtime_parameters=True).functions, states, p)
+    reference = pinocchio_values(ref.model_from_robot(robot, perturbed), states)
+    assert_agree(ours, reference, f"{robot.name} p = perturbed")
+
+
+@pytest.mark.parametrize("name, urdf_model", [("panda", ref.panda_arm_urdf_model), ("ur5", ref.ur5_urdf_model)])
+def test_vendor_robot_equals_pinocchio_from_urdf(name, urdf_model):
+    """Panda: the URDF without panda_hand, panda_hand_tcp and the fingers (removed from the XML
+    before parsing, so nothing is merged into link 7; see test_robot_files_match_urdf). UR5:
+    the URDF's zero pose is the DH zero pose and its joint angles are q (checked there too),
+    so q is passed unchanged."""
+    robot = load(name)
+    states = random_states(robot, seed=5)
+    ours = casadi_values(build_model(robot).functions, states)
+    assert_agree(ours, pinocchio_values(urdf_model(), states), f"{name} vs its URDF")

@@ -1,0 +1,334 @@
+"""The emitter (gen.emit) and the compiled binding (wamrc.compiled): the generated C, compiled
+with the strict flags, computes what the saved CasADi Functions compute; the folder is
+deterministic, checkable and replaced atomically."""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import subprocess
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import gen
+import gen.emit
+import gen.emit.folder
+from gen.emit import check, emit, file_names
+from gen.emit.c_code import signature
+from gen.emit.instructions import UnsupportedOperation, c_literal, translate
+from gen.model import QUANTITIES, build_model
+from gen.opcount import count_operations
+from gen.robot import load
+from wamrc.compiled import STRICT_FLAGS, CompiledDynamics
+
+ROBOTS = ("planar1", "planar2", "wam7", "panda", "ur5")
+INPUTS = {"mass_matrix": ("q",), "coriolis": ("q", "qd"), "gravity": ("q",), "inverse_dynamics": ("q", "qd", "qdd")}
+OUTPUTS = {"mass_matrix": "M", "coriolis": "V", "gravity": "G", "inverse_dynamics": "tau"}
+STATES = 20
+
+
+@pytest.fixture(scope="module")
+def out_dir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("generated")
+
+
+@pytest.fixture(scope="module")
+def build_dir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("build")
+
+
+@pytest.fixture(scope="module")
+def generated(out_dir):
+    """name -> generated folder, for every shipped robot and wam7's run-time-parameter variant."""
+    folders = {name: emit(build_model(load(name)), out_dir) for name in ROBOTS}
+    folders["wam7_params"] = emit(build_model(load("wam7"), runtime_parameters=True), out_dir)
+    return folders
+
+
+def load_casadi(folder: Path, quantity: str) -> ca.Function:
+    return ca.Function.load(str(folder / f"{folder.name}_{quantity}.casadi"))
+
+
+def random_states(ndof: int, seed: int):
+    rng = np.random.default_rng(seed)
+    for _ in range(STATES):
+        yield {name: rng.uniform(-2.0, 2.0, ndof) for name in ("q", "qd", "qdd")}
+
+
+def assert_relative(actual: np.ndarray, expected: np.ndarray, rtol: float = 1e-12) -> None:
+    """|actual - expected| <= rtol * max|expected| entrywise (relative to the quantity's scale)."""
+    scale = max(np.abs(expected).max(), 1.0)
+    np.testing.assert_allclose(actual, expected, rtol=rtol, atol=rtol * scale)
+
+
+def casadi_value(function: ca.Function, **values) -> np.ndarray:
+    """The Function's output at the named inputs: an N x N matrix for M, a vector otherwise."""
+    (output,) = function.name_out()
+    value = np.asarray(function(**{name: values[name] for name in function.name_in()})[output])
+    return value if output == "M" else value.reshape(-1)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_compiled_c_equals_saved_casadi_functions(name, generated, build_dir):
+    folder = generated[name]
+    dynamics = CompiledDynamics.load(folder, build_dir=build_dir)
+    assert (dynamics.ndof, dynamics.runtime_parameters) == (load(name).ndof, False)
+    functions = {quantity: load_casadi(folder, quantity) for quantity in QUANTITIES}
+    for state in random_states(dynamics.ndof, seed=1):
+        for quantity, function in functions.items():
+            actual = getattr(dynamics, quantity)(*(state[n] for n in INPUTS[quantity]))
+            assert_relative(actual, casadi_value(function, **state))
+
+
+def test_runtime_parameter_c_equals_its_casadi_functions_and_the_numeric_model(generated, build_dir):
+    folder = generated["wam7_params"]
+    dynamics = CompiledDynamics.load(folder, build_dir=build_dir)
+    numeric = CompiledDynamics.load(generated["wam7"], build_dir=build_dir)
+    assert (dynamics.ndof, dynamics.runtime_parameters, dynamics.nparams) == (7, True, 70)
+    functions = {quantity: load_casadi(folder, quantity) for quantity in QUANTITIES}
+    nominal = np.array(load("wam7").standard_parameters())
+    rng = np.random.default_rng(2)
+    for state in random_states(7, seed=3):
+        perturbed = nominal * rng.uniform(0.8, 1.2, nominal.size)
+        for quantity, function in functions.items():
+            inputs = [state[n] for n in INPUTS[quantity]]
+            actual = getattr(dynamics, quantity)(*inputs, perturbed)
+            assert_relative(actual, casadi_value(function, p=perturbed, **state))
+            assert_relative(getattr(dynamics, quantity)(*inputs, nominal), getattr(numeric, quantity)(*inputs))
+
+
+@pytest.mark.parametrize("name", ["planar2", "wam7", "wam7_params"])
+def test_inverse_dynamics_is_mass_matrix_times_qdd_plus_coriolis_plus_gravity(name, generated, build_dir):
+    dynamics = CompiledDynamics.load(generated[name], build_dir=build_dir)
+    p = (np.array(load("wam7").standard_parameters()),) if dynamics.runtime_parameters else ()
+    for state in random_states(dynamics.ndof, seed=4):
+        q, qd, qdd = state["q"], state["qd"], state["qdd"]
+        expected = dynamics.mass_matrix(q, *p) @ qdd + dynamics.coriolis(q, qd, *p) + dynamics.gravity(q, *p)
+        assert_relative(dynamics.inverse_dynamics(q, qd, qdd, *p), expected)
+
+
+def test_bound_calls_write_into_preallocated_arrays(generated, build_dir):
+    dynamics = CompiledDynamics.load(generated["wam7"], build_dir=build_dir)
+    q, qd, qdd, tau, mass = np.zeros(7), np.zeros(7), np.zeros(7), np.zeros(7), np.zeros((7, 7))
+    step = dynamics.bind("inverse_dynamics", q=q, qd=qd, qdd=qdd, tau=tau)
+    inertia = dynamics.bind("mass_matrix", q=q, M=mass)
+    for state in random_states(7, seed=5):
+        q[:], qd[:], qdd[:] = state["q"], state["qd"], state["qdd"]
+        step()
+        inertia()
+        np.testing.assert_array_equal(tau, dynamics.inverse_dynamics(q, qd, qdd))
+        np.testing.assert_array_equal(mass, dynamics.mass_matrix(q))
+    with pytest.raises(TypeError, match="takes arrays"):
+        dynamics.bind("gravity", q=q)
+    with pytest.raises(ValueError, match="G must hold 7 doubles"):
+        dynamics.bind("gravity", q=q, G=np.zeros(6))
+    with pytest.raises(TypeError, match="C-contiguous float64"):
+        dynamics.bind("gravity", q=q.astype(np.float32), G=tau)
+    with pytest.raises(TypeError, match="p is not accepted"):
+        dynamics.gravity(q, np.zeros(70))
+
+
+def test_the_library_is_cached_by_content(generated, tmp_path):
+    first = CompiledDynamics.load(generated["planar2"], build_dir=tmp_path)
+    again = CompiledDynamics.load(generated["planar2"], build_dir=tmp_path)
+    other_flags = CompiledDynamics.load(generated["planar2"], build_dir=tmp_path, cflags=("-O0",))
+    assert first.library_path == again.library_path != other_flags.library_path
+    assert sorted(path.name for path in tmp_path.iterdir()) == sorted(
+        [first.library_path.name, other_flags.library_path.name]
+    )
+
+
+@pytest.mark.parametrize("name", ["planar1", "wam7_params"])
+def test_header_declares_the_api(name, generated):
+    header = (generated[name] / f"{name}_dynamics.h").read_text()
+    ndof = 1 if name == "planar1" else 7
+    p = ", const double *p" if name.endswith("_params") else ""
+    assert f"#define {name.upper()}_NDOF {ndof}\n" in header
+    assert 'extern "C" {' in header
+    for line in (
+        f"void {name}_mass_matrix(const double *q, double *M{p});",
+        f"void {name}_coriolis(const double *q, const double *qd, double *V{p});",
+        f"void {name}_gravity(const double *q, double *G{p});",
+        f"void {name}_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *tau{p});",
+    ):
+        assert line in header
+    assert ("m, m*cx, m*cy, m*cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz" in header) == bool(p)
+
+
+def test_source_has_no_global_or_static_data(generated):
+    for name, folder in generated.items():
+        source = (folder / f"{name}_dynamics.c").read_text()
+        assert "static" not in source and "malloc" not in source
+        top_level = [line for line in source.splitlines() if line and not line.startswith((" ", "/*", " *", "#", "{", "}"))]
+        assert all(line.startswith(f"void {name}_") for line in top_level), top_level
+
+
+def test_saved_functions_have_named_inputs_and_outputs(generated):
+    for name, folder in generated.items():
+        for quantity in QUANTITIES:
+            function = load_casadi(folder, quantity)
+            p = ["p"] if name.endswith("_params") else []
+            assert function.name() == f"{name}_{quantity}"
+            assert function.name_in() == list(INPUTS[quantity]) + p
+            assert function.name_out() == [OUTPUTS[quantity]]
+
+
+def test_manifest_records_version_robot_hash_counts_and_file_hashes(generated):
+    folder = generated["wam7_params"]
+    manifest = json.loads((folder / "manifest.json").read_text())
+    robot = load("wam7")
+    assert manifest["generator"] == {"name": "gen", "version": gen.__version__}
+    assert manifest["robot"] == {
+        "name": "wam7", "file": "wam7.toml", "sha256": hashlib.sha256(robot.source.read_bytes()).hexdigest(),
+    }
+    assert (manifest["name"], manifest["ndof"], manifest["runtime_parameters"]) == ("wam7_params", 7, True)
+    for quantity in QUANTITIES:
+        assert manifest["operations"][quantity] == count_operations(load_casadi(folder, quantity))
+    listed = sorted(manifest["files"])
+    assert listed == sorted(set(file_names("wam7_params")) - {"manifest.json"})
+    assert sorted(p.name for p in folder.iterdir()) == sorted(file_names("wam7_params"))
+    for file, digest in manifest["files"].items():
+        assert hashlib.sha256((folder / file).read_bytes()).hexdigest() == digest
+    text = (folder / "manifest.json").read_text()
+    assert text == json.dumps(manifest, indent=2, sort_keys=True) + "\n"
+
+
+def test_generating_twice_gives_identical_bytes(tmp_path):
+    for runtime_parameters in (False, True):
+        model = build_model(load("wam7"), runtime_parameters=runtime_parameters)
+        first, second = emit(model, tmp_path / "first"), emit(model, tmp_path / "second")
+        assert sorted(p.name for p in first.iterdir()) == sorted(p.name for p in second.iterdir())
+        for path in first.iterdir():
+            assert path.read_bytes() == (second / path.name).read_bytes(), path.name
+
+
+def test_check_passes_on_fresh_output_and_names_modified_missing_and_extra_files(tmp_path):
+    model = build_model(load("planar2"))
+    folder = emit(model, tmp_path)
+    assert check(model, tmp_path) == []
+    with (folder / "planar2_dynamics.c").open("a") as source:
+        source.write("/* edited */\n")
+    (folder / "planar2_gravity.casadi").unlink()
+    (folder / "notes.txt").write_text("extra")
+    assert check(model, tmp_path) == [
+        f"extra: {folder / 'notes.txt'}",
+        f"stale: {folder / 'planar2_dynamics.c'}",
+        f"missing: {folder / 'planar2_gravity.casadi'}",
+    ]
+    assert check(build_model(load("planar1")), tmp_path) == [f"missing: {tmp_path / 'planar1'}"]
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {path.name: path.read_bytes() for path in folder.iterdir()}
+
+
+def test_a_failure_mid_write_leaves_the_previous_folder_untouched(tmp_path, monkeypatch):
+    model = build_model(load("planar2"))
+    folder = emit(model, tmp_path)
+    (folder / "planar2_dynamics.h").write_text("/* the previous generation */\n")
+    before = snapshot(folder)
+    written = []
+
+    def fail_after_first_file(path: Path, data: bytes) -> None:
+        if written:
+            raise OSError("disk full")
+        written.append(path)
+        path.write_bytes(data)
+
+    monkeypatch.setattr(gen.emit, "_write", fail_after_first_file)
+    with pytest.raises(OSError, match="disk full"):
+        emit(model, tmp_path)
+    assert len(written) == 1
+    assert snapshot(folder) == before
+    assert [path.name for path in tmp_path.iterdir()] == ["planar2"]
+
+
+def test_a_failure_while_swapping_restores_the_previous_folder(tmp_path, monkeypatch):
+    model = build_model(load("planar2"))
+    folder = emit(model, tmp_path)
+    (folder / "marker").write_text("previous")
+    before = snapshot(folder)
+    real_rename = gen.emit.folder.os.rename
+    calls = []
+
+    def fail_second_rename(source, destination):
+        calls.append((source, destination))
+        if len(calls) == 2:
+            raise OSError("rename failed")
+        real_rename(source, destination)
+
+    monkeypatch.setattr(gen.emit.folder.os, "rename", fail_second_rename)
+    with pytest.raises(OSError, match="rename failed"):
+        emit(model, tmp_path)
+    monkeypatch.undo()
+    assert snapshot(folder) == before
+    assert [path.name for path in tmp_path.iterdir()] == ["planar2"]
+
+
+def test_a_failed_first_generation_leaves_nothing(tmp_path, monkeypatch):
+    def fail(path: Path, data: bytes) -> None:
+        raise OSError("disk full")
+
+    monkeypatch.setattr(gen.emit, "_write", fail)
+    with pytest.raises(OSError):
+        emit(build_model(load("planar1")), tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("value", [0.1, -9.81, 1.0 / 3.0, 2e-05, 1e300, 5e-324, -0.0, 123456789.0, 1e16])
+def test_c_literals_round_trip_exactly(value, tmp_path):
+    text = c_literal(value)
+    assert float(text) == value and ("." in text or "e" in text)
+    program = tmp_path / "literal.c"
+    program.write_text(f'#include <stdio.h>\nint main(void) {{ printf("%.17g\\n", {text}); return 0; }}\n')
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-o", tmp_path / "literal", program],
+                   check=True)
+    printed = subprocess.run([tmp_path / "literal"], capture_output=True, text=True, check=True).stdout
+    assert float(printed) == value and str(float(printed)) == str(value)
+
+
+def test_c_literal_rejects_non_finite_constants():
+    with pytest.raises(ValueError, match="no C99 literal"):
+        c_literal(float("inf"))
+
+
+def compile_function(function: ca.Function, tmp_path: Path):
+    body = translate(function)
+    lines = [f"{signature(function)}", "{"]
+    lines += [f"    double {', '.join(body.registers)};"] if body.registers else []
+    lines += [f"    (void){name};" for name in body.unused_inputs] + [f"    {s}" for s in body.statements] + ["}"]
+    source = tmp_path / "function.c"
+    source.write_text("#include <math.h>\n" + "\n".join(lines) + "\n")
+    library = tmp_path / "function.so"
+    subprocess.run(["cc", *STRICT_FLAGS, "-o", library, source, "-lm"], check=True)
+    return getattr(ctypes.CDLL(str(library)), function.name())
+
+
+def test_sparse_non_symmetric_outputs_are_written_row_major_with_zeros(tmp_path):
+    x = ca.SX.sym("x", 3)
+    unused = ca.SX.sym("u", 2)
+    matrix = ca.SX(3, 2)
+    matrix[0, 1] = ca.sin(x[0]) * x[1]
+    matrix[2, 0] = x[2] / x[1] - 0.25
+    matrix[1, 1] = ca.sqrt(x[0]) + ca.atan2(x[1], x[2]) * 2
+    function = ca.Function("f", [x, unused], [matrix], ["x", "u"], ["A"])
+    body = translate(function)
+    assert body.unused_inputs == ("u",)
+    compiled = compile_function(function, tmp_path)
+    pointer = ctypes.POINTER(ctypes.c_double)
+    compiled.argtypes, compiled.restype = [pointer] * 3, None
+    point, out = np.array([0.7, -1.3, 2.1]), np.full(6, np.nan)
+    compiled(point.ctypes.data_as(pointer), np.zeros(2).ctypes.data_as(pointer), out.ctypes.data_as(pointer))
+    expected = np.asarray(ca.densify(function(point, np.zeros(2))))
+    assert expected[0, 0] == 0.0 and expected[1, 0] == 0.0
+    assert_relative(out.reshape(3, 2), expected, rtol=1e-15)
+
+
+def test_operations_without_a_c_translation_are_refused():
+    x = ca.SX.sym("x")
+    with pytest.raises(UnsupportedOperation, match="'floor'"):
+        translate(ca.Function("f", [x], [ca.floor(x)], ["x"], ["y"]))

@@ -1,0 +1,126 @@
+"""The MuJoCo plant is the same robot as our generated dynamics (issue 5's proof).
+
+For each robot file, MuJoCo's model is built from the robot file by wamrc.plant.mjcf (DH
+frames -> body poses, COM tensor -> fullinertia) and compared at STATES seeded random states:
+
+    mj_fullM                       == M(q)          (gen.model.build_model, and the compiled C)
+    qfrc_bias (= C(q, qd) qd + G)  == V(q, qd) + G(q)
+
+with the relative error ||mujoco - ours||_max / ||ours||_max <= RELATIVE. MuJoCo derives its
+dynamics with its own recursive algorithms from its own body tree, so agreement proves the
+MJCF (frames, inertia signs, gravity) and the generated code describe the same arm.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from gen.model import build_model
+from gen.robot import load
+from wamrc.plant import Plant, PlantOptions, mjcf
+
+RELATIVE = 1e-9
+STATES = 100
+TEST_ROBOTS = Path(__file__).parent / "robots"
+ROBOTS = {
+    "wam7": "wam7",
+    "panda": "panda",
+    "prismatic_standard": TEST_ROBOTS / "prismatic_standard.toml",
+    "prismatic_modified": TEST_ROBOTS / "prismatic_modified.toml",
+}
+
+
+def random_states(robot, seed: int):
+    rng = np.random.default_rng(seed)
+    low = np.array([link.limits[0] if link.limits else -np.pi for link in robot.links])
+    high = np.array([link.limits[1] if link.limits else np.pi for link in robot.links])
+    return rng.uniform(low, high, (STATES, robot.ndof)), rng.uniform(-2.0, 2.0, (STATES, robot.ndof))
+
+
+def relative_error(ours: np.ndarray, reference: np.ndarray) -> float:
+    return float(np.abs(ours - reference).max() / np.abs(reference).max())
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_mujoco_dynamics_equal_generated_model(name):
+    robot = load(ROBOTS[name])
+    functions = build_model(robot).functions
+    plant = Plant(robot)
+    worst_m = worst_bias = 0.0
+    for q, qd in zip(*random_states(robot, seed=5)):
+        m_ours = np.array(functions["mass_matrix"](q))
+        bias_ours = np.array(functions["coriolis"](q, qd) + functions["gravity"](q)).ravel()
+        worst_m = max(worst_m, relative_error(plant.mass_matrix(q), m_ours))
+        worst_bias = max(worst_bias, relative_error(plant.bias(q, qd), bias_ours))
+    assert worst_m <= RELATIVE, f"{name}: M differs by {worst_m:.2e} (relative)"
+    assert worst_bias <= RELATIVE, f"{name}: V + G differs by {worst_bias:.2e} (relative)"
+
+
+def test_wam_zero_pose_matches_the_manual():
+    """Joint origins at q = 0 (wam7.md, from the manual's DH table): body k+1 sits at o_k."""
+    plant = Plant(load("wam7"))
+    plant.reset()
+    origins = {3: (0.045, 0.0, 0.55), 4: (0.0, 0.0, 0.55), 5: (0.0, 0.0, 0.85), 6: (0.0, 0.0, 0.85)}
+    for k, expected in origins.items():
+        np.testing.assert_allclose(plant.data.body(f"link{k + 1}").xpos, expected, atol=1e-15)
+    assert plant.model.body_mass.sum() == pytest.approx(19.4555, abs=1e-4)
+
+
+def test_model_options_are_the_thesis_plant():
+    robot = load("wam7")
+    model = Plant(robot).model
+    assert model.opt.timestep == 1e-4
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+    assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+    assert tuple(model.opt.gravity) == robot.gravity
+    assert not model.dof_damping.any() and not model.dof_armature.any() and not model.dof_frictionloss.any()
+    np.testing.assert_array_equal(model.jnt_range, [link.limits for link in robot.links])
+    assert all(model.jnt_limited)
+    assert not model.geom_contype.any() and not model.geom_conaffinity.any()
+    with_rotors = Plant(robot, PlantOptions(rotor_inertia=True)).model
+    np.testing.assert_array_equal(with_rotors.dof_armature, [link.rotor_inertia for link in robot.links])
+
+
+def test_friction_is_eq_169_at_every_joint():
+    """qfrc_passive = -(d0 + d1 |sin(R_i q_i)|) qd_i with R_i the robot file's transmission."""
+    robot = load("wam7")
+    plant = Plant(robot)
+    d0, d1 = 0.03, 0.07
+    plant.set_friction(d0, d1)
+    ratios = np.array([link.transmission for link in robot.links])
+    for q, qd in zip(*random_states(robot, seed=9)):
+        expected = -(d0 + d1 * np.abs(np.sin(ratios * q))) * qd
+        np.testing.assert_allclose(plant.passive(q, qd), expected, rtol=1e-14, atol=1e-15)
+
+
+def test_friction_enters_the_equations_of_motion():
+    """MuJoCo's acceleration is M^-1 (tau + F - V - G) with F of eq. 169 (eq. 171)."""
+    robot = load("wam7")
+    plant = Plant(robot)
+    plant.set_friction(0.1, 0.1)
+    q, qd = random_states(robot, seed=2)
+    tau = np.linspace(-3.0, 3.0, robot.ndof)
+    plant.data.qfrc_applied[:] = tau
+    plant.reset(q[0], qd[0])
+    plant.data.qfrc_applied[:] = tau
+    mujoco.mj_forward(plant.model, plant.data)
+    qacc = plant.data.qacc.copy()
+    friction = plant.passive(q[0], qd[0])
+    expected = np.linalg.solve(plant.mass_matrix(q[0]), tau + friction - plant.bias(q[0], qd[0]))
+    np.testing.assert_allclose(qacc, expected, rtol=1e-10, atol=1e-12)
+
+
+def test_friction_without_transmission_is_a_clear_error():
+    plant = Plant(load("panda"))
+    plant.set_friction(0.1, 0.0)
+    with pytest.raises(ValueError, match=r"link\[1\]\.transmission: missing"):
+        plant.set_friction(0.1, 0.1)
+
+
+def test_mjcf_is_deterministic():
+    robot = load("wam7")
+    assert mjcf(robot) == mjcf(robot)

@@ -1,0 +1,170 @@
+"""The run-time binding to the generated C: compile generated/NAME/NAME_dynamics.c into a shared
+library (cached by content hash) and call its four functions through ctypes.
+
+    dynamics = CompiledDynamics.load("generated/wam7")
+    M = dynamics.mass_matrix(q)                       # numpy in, numpy out
+    step = dynamics.bind("inverse_dynamics", q=q, qd=qd, qdd=qdd, tau=tau)
+    q[:] = ...; step()                                # fastest: pointers resolved once
+
+With run-time parameters (generated/NAME_params) every call takes p as well (10 per link, the
+order of Robot.standard_parameters()).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import json
+import os
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+REPO_DIR = Path(__file__).resolve().parent.parent
+GENERATED_DIR = REPO_DIR / "generated"
+CACHE_DIR = REPO_DIR / "build" / "compiled"
+STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-fPIC", "-shared")
+# C parameter lists of the generated API: inputs, then outputs, then p (run-time variant only).
+SIGNATURES = {
+    "mass_matrix": (("q",), ("M",)),
+    "coriolis": (("q", "qd"), ("V",)),
+    "gravity": (("q",), ("G",)),
+    "inverse_dynamics": (("q", "qd", "qdd"), ("tau",)),
+}
+_DOUBLE_POINTER = ctypes.POINTER(ctypes.c_double)
+
+
+class CompileError(RuntimeError):
+    """The C compiler rejected a generated file (the message carries its diagnostics)."""
+
+
+@dataclass(frozen=True)
+class CompiledDynamics:
+    """The four generated functions of one robot, loaded from a compiled shared library."""
+
+    name: str
+    ndof: int
+    runtime_parameters: bool
+    library_path: Path
+    _functions: dict[str, Callable]
+
+    @classmethod
+    def load(
+        cls,
+        folder: str | Path,
+        build_dir: str | Path | None = None,
+        cflags: Sequence[str] = ("-O2",),
+    ) -> "CompiledDynamics":
+        """Compile (or reuse the cached build of) a generated folder: a path, or the name of a
+        folder under the repository's generated/. The library is cached in build_dir (default
+        build/compiled/) under a hash of the sources, the compiler and the flags."""
+        folder = Path(folder)
+        if not folder.is_dir() and len(folder.parts) == 1:
+            folder = GENERATED_DIR / folder
+        manifest = json.loads((folder / "manifest.json").read_text())
+        name = manifest["name"]
+        library = compile_library(folder, name, Path(build_dir) if build_dir else CACHE_DIR, tuple(cflags))
+        handle = ctypes.CDLL(str(library))
+        functions = {}
+        for quantity, (inputs, outputs) in SIGNATURES.items():
+            function = getattr(handle, f"{name}_{quantity}")
+            function.restype = None
+            function.argtypes = [_DOUBLE_POINTER] * (len(inputs) + len(outputs) + manifest["runtime_parameters"])
+            functions[quantity] = function
+        return cls(name, manifest["ndof"], manifest["runtime_parameters"], library, functions)
+
+    @property
+    def nparams(self) -> int:
+        """Length of p (10 standard parameters per link); 0 without run-time parameters."""
+        return 10 * self.ndof if self.runtime_parameters else 0
+
+    def size(self, argument: str) -> int:
+        """Number of doubles of a C argument (M is ndof * ndof, row-major)."""
+        return {"M": self.ndof * self.ndof, "p": self.nparams}.get(argument, self.ndof)
+
+    def parameters(self, quantity: str) -> tuple[str, ...]:
+        """C argument names of `quantity` in call order."""
+        inputs, outputs = SIGNATURES[quantity]
+        return inputs + outputs + (("p",) if self.runtime_parameters else ())
+
+    def bind(self, quantity: str, **arrays: np.ndarray) -> Callable[[], None]:
+        """A zero-argument call of the C function on fixed arrays (keyword per C argument:
+        q, qd, qdd, p, M, V, G, tau). The arrays are checked once and their pointers cached;
+        update the inputs in place (q[:] = ...) and call. The pointers (numpy's data_as) keep
+        the arrays alive."""
+        names = self.parameters(quantity)
+        if set(arrays) != set(names):
+            raise TypeError(f"{quantity} takes arrays {list(names)}, got {sorted(arrays)}")
+        outputs = SIGNATURES[quantity][1]
+        pointers = [self._pointer(name, arrays[name], writable=name in outputs) for name in names]
+        return functools.partial(self._functions[quantity], *pointers)
+
+    def mass_matrix(self, q, p=None) -> np.ndarray:
+        """M(q), ndof x ndof."""
+        return self._evaluate("mass_matrix", (q,), p).reshape(self.ndof, self.ndof)
+
+    def coriolis(self, q, qd, p=None) -> np.ndarray:
+        """V(q, qd) (gravity excluded)."""
+        return self._evaluate("coriolis", (q, qd), p)
+
+    def gravity(self, q, p=None) -> np.ndarray:
+        """G(q)."""
+        return self._evaluate("gravity", (q,), p)
+
+    def inverse_dynamics(self, q, qd, qdd, p=None) -> np.ndarray:
+        """tau = M(q) qdd + V(q, qd) + G(q)."""
+        return self._evaluate("inverse_dynamics", (q, qd, qdd), p)
+
+    def _evaluate(self, quantity: str, inputs: tuple, p) -> np.ndarray:
+        if (p is not None) != self.runtime_parameters:
+            raise TypeError(f"{self.name}_{quantity}: p is {'required' if self.runtime_parameters else 'not accepted'}")
+        names, (output_name,) = SIGNATURES[quantity]
+        output = np.empty(self.size(output_name))
+        values = dict(zip(names, inputs), p=p) if p is not None else dict(zip(names, inputs))
+        values = {name: np.ascontiguousarray(value, dtype=np.float64) for name, value in values.items()}
+        values[output_name] = output
+        self.bind(quantity, **values)()
+        return output
+
+    def _pointer(self, name: str, array: np.ndarray, writable: bool):
+        if not isinstance(array, np.ndarray) or array.dtype != np.float64 or not array.flags.c_contiguous:
+            raise TypeError(f"{name} must be a C-contiguous float64 numpy array")
+        if array.size != self.size(name):
+            raise ValueError(f"{name} must hold {self.size(name)} doubles, got shape {array.shape}")
+        if writable and not array.flags.writeable:
+            raise ValueError(f"{name} must be writable")
+        return array.ctypes.data_as(_DOUBLE_POINTER)
+
+
+def compile_library(folder: Path, name: str, build_dir: Path, cflags: tuple[str, ...]) -> Path:
+    """Compile folder/NAME_dynamics.c with the strict flags into build_dir, reusing a library
+    built from the same sources, compiler and flags. The library is renamed into place, so
+    concurrent test workers never load a half-written file."""
+    source, header = folder / f"{name}_dynamics.c", folder / f"{name}_dynamics.h"
+    compiler = os.environ.get("CC", "cc")
+    command = [compiler, *STRICT_FLAGS, *cflags]
+    digest = hashlib.sha256()
+    for part in (source.read_bytes(), header.read_bytes(), "\0".join(command).encode()):
+        digest.update(hashlib.sha256(part).digest())
+    library = build_dir / f"{name}_{digest.hexdigest()[:16]}.so"
+    if library.is_file():
+        return library
+    build_dir.mkdir(parents=True, exist_ok=True)
+    handle, partial = tempfile.mkstemp(prefix=f".{library.name}.", dir=build_dir)
+    os.close(handle)
+    try:
+        result = subprocess.run(
+            [*command, "-I", str(folder), "-o", partial, str(source), "-lm"], capture_output=True, text=True,
+        )
+        if result.returncode != 0:
+            raise CompileError(f"{' '.join(command)} {source}: exit {result.returncode}\n{result.stderr}")
+        os.replace(partial, library)
+    finally:
+        if os.path.exists(partial):
+            os.remove(partial)
+    return library

@@ -1,0 +1,168 @@
+"""MJCF of a robot file: the MuJoCo model of the arm, built from the DH table and link inertias.
+
+Every link becomes one MuJoCo body whose frame sits on the link's joint axis, so the hinge (or
+slide) is always about/along the body's z axis at the body origin:
+- standard DH (Spong, thesis eq. 10): joint i turns about z_{i-1}; the body of link i is frame
+  i-1 turned by q_i, and link i's own frame i (where its COM and inertia are given) is
+  ^{i-1}T_i(0) in body coordinates, because ^{i-1}T_i(q) = Rz(q) ^{i-1}T_i(0) (Tz(q) for a
+  prismatic joint);
+- modified DH (Craig): frame i is on joint i's axis, ^{i-1}T_i(q) = ^{i-1}T_i(0) Rz(q), so the
+  body of link i is frame i at q = 0 and the inertial data is used as given.
+The robot file holds the inertia TENSOR about the COM in frame-i axes; MJCF's `fullinertia`
+takes the same tensor (off-diagonals are tensor entries, not products of inertia), rotated
+here into body axes. Geoms are visual only (no mass, no collision).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+import sympy as sp
+
+from gen.geometry import link_transform
+from gen.robot import Robot
+from gen.symbolic import SYMPY
+
+INTEGRATORS = ("RK4", "implicitfast", "Euler", "implicit")
+FRICTION_USER_FIELDS = 3  # jnt_user per joint: d0, d1, R (eq. 169), read by the passive callback
+LINK_RADIUS = 0.03
+JOINT_RADIUS = 0.045
+COLOURS = ("0.55 0.58 0.62 1", "0.85 0.55 0.25 1")
+
+
+@dataclass(frozen=True)
+class PlantOptions:
+    """Choices of the MuJoCo plant. Defaults are the thesis' plant: 100 us step, no joint
+    damping, no armature, no contacts. RK4 is the default integrator: with no stiff terms
+    (no contacts, no damping in the model) its 4th-order error at 100 us is far below the
+    controller's effects, while (semi-implicit) Euler drifts at first order."""
+
+    timestep: float = 1e-4
+    integrator: str = "RK4"
+    joint_limits: bool = True
+    rotor_inertia: bool = False
+    visual: bool = True
+
+    def __post_init__(self) -> None:
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator: unknown value {self.integrator!r} (expected one of {list(INTEGRATORS)})")
+        if not self.timestep > 0.0:
+            raise ValueError(f"timestep: must be positive, got {self.timestep}")
+
+
+@dataclass(frozen=True)
+class BodyFrame:
+    """Where link i's MuJoCo body sits and where its DH frame i is, as 4x4 transforms."""
+
+    parent_from_body: np.ndarray  # body pose in the parent body at q = 0
+    body_from_link: np.ndarray  # DH frame i in body coordinates
+    next_joint_path: tuple[np.ndarray, ...]  # polyline (body coords) to the next joint's origin
+
+
+def numeric_link_transform(robot: Robot, i: int, q: float = 0.0) -> np.ndarray:
+    """^{i-1}T_i of link i (0-based index) at joint value q, as a float array (gen.geometry)."""
+    transform = link_transform(robot.links[i], robot.convention, sp.Float(q) if q else sp.Integer(0), SYMPY)
+    return np.array(transform.evalf(17), dtype=float)
+
+
+def body_frames(robot: Robot) -> list[BodyFrame]:
+    """The MuJoCo body frame of every link (see the module docstring)."""
+    at_zero = [numeric_link_transform(robot, i) for i in range(robot.ndof)]
+    frames = []
+    for i, link in enumerate(robot.links):
+        if robot.convention == "standard":
+            parent_from_body = at_zero[i - 1] if i > 0 else np.eye(4)
+            body_from_link = at_zero[i]
+            # Rz(theta) Tz(d) then Tx(a): elbow at (0, 0, d), end at frame i's origin
+            path = (np.array([0.0, 0.0, link.d]), at_zero[i][:3, 3])
+        else:
+            parent_from_body = at_zero[i]
+            body_from_link = np.eye(4)
+            if i + 1 < robot.ndof:
+                # Rx(alpha_i) Tx(a_i) then Rz Tz(d_{i+1}): elbow at (a_i, 0, 0)
+                nxt = at_zero[i + 1]
+                path = (np.array([robot.links[i + 1].a, 0.0, 0.0]), nxt[:3, 3])
+            else:
+                path = ()
+        frames.append(BodyFrame(parent_from_body, body_from_link, path))
+    return frames
+
+
+def _numbers(values) -> str:
+    return " ".join(format(float(v), ".17g") for v in values)
+
+
+def _quaternion(rotation: np.ndarray) -> np.ndarray:
+    import mujoco
+
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).reshape(9))
+    return quat
+
+
+def _capsules(points: list[np.ndarray], colour: str) -> list[str]:
+    geoms = []
+    for start, end in zip(points[:-1], points[1:]):
+        if np.linalg.norm(end - start) > 1e-9:
+            geoms.append(f'<geom type="capsule" fromto="{_numbers(np.concatenate([start, end]))}" '
+                         f'size="{LINK_RADIUS}" rgba="{colour}" class="visual"/>')
+    return geoms
+
+
+def mjcf(robot: Robot, options: PlantOptions = PlantOptions()) -> str:
+    """The MJCF document of `robot` (a string), one body per link, see the module docstring."""
+    frames = body_frames(robot)
+    lines = [
+        f"<mujoco model={quoteattr(robot.name)}>",
+        '  <compiler angle="radian" inertiafromgeom="false" autolimits="false"/>',
+        f'  <option timestep="{_numbers([options.timestep])}" integrator="{options.integrator}" '
+        f'gravity="{_numbers(robot.gravity)}">',
+        '    <flag contact="disable"/>',
+        "  </option>",
+        f'  <size nuser_jnt="{FRICTION_USER_FIELDS}"/>',
+        "  <default>",
+        '    <default class="visual"><geom contype="0" conaffinity="0" group="1"/></default>',
+        "  </default>",
+        '  <visual><global offwidth="1280" offheight="720"/></visual>',
+        "  <worldbody>",
+    ]
+    if options.visual:
+        lines += [
+            '    <light pos="0 0 3" dir="0 0 -1" directional="true"/>',
+            '    <geom type="plane" size="2 2 0.01" pos="0 0 -0.05" rgba="0.9 0.9 0.9 1" class="visual"/>',
+            f'    <geom type="cylinder" size="0.08 0.025" pos="0 0 -0.025" rgba="{COLOURS[0]}" class="visual"/>',
+        ]
+    indent = "    "
+    for i, (link, frame) in enumerate(zip(robot.links, frames)):
+        n = i + 1
+        position = frame.parent_from_body[:3, 3]
+        quat = _quaternion(frame.parent_from_body[:3, :3])
+        lines.append(f'{indent}<body name="link{n}" pos="{_numbers(position)}" quat="{_numbers(quat)}">')
+        rotation, origin = frame.body_from_link[:3, :3], frame.body_from_link[:3, 3]
+        com = rotation @ np.array(link.com) + origin
+        tensor = rotation @ np.array(link.inertia_tensor()) @ rotation.T
+        full = (tensor[0, 0], tensor[1, 1], tensor[2, 2], tensor[0, 1], tensor[0, 2], tensor[1, 2])
+        lines.append(f'{indent}  <inertial pos="{_numbers(com)}" mass="{_numbers([link.mass])}" '
+                     f'fullinertia="{_numbers(full)}"/>')
+        joint = [f'name="joint{n}"', f'type="{"hinge" if link.revolute else "slide"}"', 'axis="0 0 1"', 'pos="0 0 0"']
+        if options.joint_limits and link.limits is not None:
+            joint += ['limited="true"', f'range="{_numbers(link.limits)}"']
+        else:
+            joint.append('limited="false"')
+        if options.rotor_inertia and link.rotor_inertia:
+            joint.append(f'armature="{_numbers([link.rotor_inertia])}"')
+        joint.append(f'user="{_numbers([0.0, 0.0, link.transmission or 0.0])}"')
+        lines.append(f"{indent}  <joint {' '.join(joint)}/>")
+        if options.visual:
+            colour = COLOURS[n % 2]
+            lines.append(f'{indent}  <geom type="sphere" size="{JOINT_RADIUS}" rgba="{colour}" class="visual"/>')
+            points = [np.zeros(3), *frame.next_joint_path]
+            lines += [f"{indent}  {geom}" for geom in _capsules(points, colour)]
+        indent += "  "
+    for _ in robot.links:
+        indent = indent[:-2]
+        lines.append(f"{indent}</body>")
+    lines += ["  </worldbody>", "</mujoco>", ""]
+    return "\n".join(lines)
