@@ -26,7 +26,7 @@ def parser() -> argparse.ArgumentParser:
     result.add_argument("robot", metavar="NAME|FILE", help="a shipped robot (gen/robots/NAME.toml) or a robot file path")
     result.add_argument(
         "--out", metavar="DIR", type=Path, default=GENERATED_DIR,
-        help="parent folder of the output folder DIR/NAME (default: %(default)s)",
+        help="write DIR/NAME (default: the repository's generated/)",
     )
     result.add_argument(
         "--check", action="store_true",

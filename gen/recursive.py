@@ -106,14 +106,16 @@ class Inertia:
         return Inertia(self.m, mat_vec(r, self.h), full[0][0], full[0][1], full[0][2],
                        full[1][1], full[1][2], full[2][2])
 
-    def rotated_z(self, c: Scalar, s: Scalar, c2: Scalar, s2: Scalar) -> "Inertia":
-        """Rotated by Rz(theta), given cos, sin of theta and 2 theta: the in-plane block turns by
-        2 theta (8 multiplications instead of the 27 of a general rotation)."""
-        mean, half_diff = 0.5 * (self.xx + self.yy), 0.5 * (self.xx - self.yy)
-        a, b = half_diff * c2 - self.xy * s2, half_diff * s2 + self.xy * c2
+    def rotated_z(self, c: Scalar, s: Scalar, ss: Scalar, cs: Scalar) -> "Inertia":
+        """Rotated by Rz(theta), given cos, sin, sin^2 and cos sin of theta: the in-plane block
+        turns by 2 theta, I'xx = Ixx - (Ixx - Iyy) s^2 - Ixy sin 2theta, etc. (8 multiplications
+        instead of the 27 of a general rotation)."""
+        difference, s2, c2 = self.xx - self.yy, cs + cs, 1.0 - (ss + ss)
+        change = difference * ss + self.xy * s2
         return Inertia(
             self.m, (c * self.h[0] - s * self.h[1], s * self.h[0] + c * self.h[1], self.h[2]),
-            mean + a, b, c * self.xz - s * self.yz, mean - a, s * self.xz + c * self.yz, self.zz,
+            self.xx - change, difference * cs + self.xy * c2, c * self.xz - s * self.yz,
+            self.yy + change, s * self.xz + c * self.yz, self.zz,
         )
 
     def translated(self, r: Vec) -> "Inertia":
@@ -287,8 +289,7 @@ def mass_matrix(states: Sequence[JointState], bodies: Sequence[Inertia]) -> list
     composite: list[Inertia] = list(bodies)
     for j in reversed(range(1, n)):
         state = states[j]
-        c2, s2 = state.c * state.c - state.s * state.s, 2.0 * (state.c * state.s)
-        moved = composite[j].rotated_z(state.c, state.s, c2, s2).rotated(state.alpha_rotation()).translated(state.p)
+        moved = composite[j].rotated_z(state.c, state.s, state.s * state.s, state.c * state.s).rotated(state.alpha_rotation()).translated(state.p)
         composite[j - 1] = composite[j - 1] + moved
     m: list[list[Scalar]] = [[0.0] * n for _ in range(n)]
     for j in range(n):

@@ -122,12 +122,6 @@ def model_from_robot(robot: Robot, inertias: list[pin.Inertia] | None = None) ->
     return model
 
 
-def inertias_from_parameters(p) -> list[pin.Inertia]:
-    """Spatial inertias from the 10-per-link standard-parameter vector (Pinocchio's order)."""
-    p = np.asarray(p, dtype=float).reshape(-1, 10)
-    return [pin.Inertia.FromDynamicParameters(row) for row in p]
-
-
 # The UR URDFs write the joint-origin angles pi/2 and pi to 12 significant digits
 # (1.57079632679 is 4.9e-12 short of pi/2), which alone moves the UR5's torques by ~1e-10
 # relative; these are the exact angles the vendor means (the DH table's alpha = pi/2).
@@ -171,10 +165,9 @@ def ur5_urdf_model() -> pin.Model:
 
 
 def urdf_to_dh_transforms(robot: Robot, model: pin.Model, q) -> list[np.ndarray]:
-    """^{F_i}T_{J_i}: URDF joint (link) frame i seen from DH frame i, at joint vector q.
-
-    DH frame 0 is taken to coincide with the URDF model's universe frame up to the rotation
-    `base_to_dh0` handled by the caller (see :func:`dh_base_in_urdf`)."""
+    """^{F_i}T_{J_i}: URDF joint (link) frame i seen from DH frame i, at joint vector q (the
+    same q for both: constant results over q mean the URDF's joint angles are the DH q).
+    DH frame 0 sits in the URDF world frame at :func:`dh_base_in_urdf`."""
     data = model.createData()
     pin.forwardKinematics(model, data, np.asarray(q, dtype=float))
     base = dh_base_in_urdf(robot)

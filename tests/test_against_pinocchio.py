@@ -9,7 +9,8 @@ each of STATES seeded random states (q, qd, qdd) every quantity must agree to RE
     G   = computeGeneralizedGravity                tau = rnea(q, qd, qdd)
 
 with the relative error of one quantity at one state ||ours - reference|| / ||reference||
-(Frobenius norm for M). The largest error seen is in each assertion message.
+(Frobenius norm for M). A failing assertion lists the largest error of every quantity.
+"Ours" is both the CasADi Functions of gen.model and the C gen.emit generates from them.
 """
 
 from __future__ import annotations
@@ -22,10 +23,13 @@ import pinocchio as pin
 import pytest
 
 import pinocchio_reference as ref
-from gen.model import QUANTITIES, build_model
+from gen.emit import emit
+from gen.model import QUANTITIES, SymbolicModel, build_model
 from gen.robot import Robot, load
+from wamrc.compiled import CompiledDynamics
 
 RELATIVE = 1e-10
+BACKENDS = ("casadi", "c")
 STATES = 100
 TEST_ROBOTS = Path(__file__).parent / "robots"
 ROBOTS = {
@@ -67,18 +71,58 @@ def pinocchio_values(model: pin.Model, states: dict[str, np.ndarray]) -> dict[st
 def casadi_values(functions: dict[str, ca.Function], states: dict[str, np.ndarray], p=None) -> dict[str, np.ndarray]:
     """Evaluate each CasADi Function on all states at once (Function.map)."""
     values = {}
+    ndof = states["q"].shape[1]
     for quantity in QUANTITIES:
-        function = functions[quantity]
         arguments = {name: states[name].T for name in INPUTS[quantity]}
         if p is not None:
             arguments["p"] = np.tile(np.asarray(p, dtype=float)[:, None], (1, STATES))
-        result = np.array(function.map(STATES)(**arguments)[OUTPUT[quantity]])
-        ndof = states["q"].shape[1]
+        result = np.array(functions[quantity].map(STATES)(**arguments)[OUTPUT[quantity]])
         if quantity == "mass_matrix":
             values[quantity] = result.reshape(ndof, STATES, ndof).transpose(1, 0, 2)
         else:
             values[quantity] = result.T
     return values
+
+
+def compiled_values(dynamics: CompiledDynamics, states: dict[str, np.ndarray], p=None) -> dict[str, np.ndarray]:
+    """Call the compiled C functions state by state (row-major M)."""
+    extra = {} if p is None else {"p": np.asarray(p, dtype=float)}
+    rows = {quantity: [] for quantity in QUANTITIES}
+    for q, qd, qdd in zip(states["q"], states["qd"], states["qdd"]):
+        rows["mass_matrix"].append(dynamics.mass_matrix(q, **extra))
+        rows["coriolis"].append(dynamics.coriolis(q, qd, **extra))
+        rows["gravity"].append(dynamics.gravity(q, **extra))
+        rows["inverse_dynamics"].append(dynamics.inverse_dynamics(q, qd, qdd, **extra))
+    return {quantity: np.array(values) for quantity, values in rows.items()}
+
+
+class Implementations:
+    """Our dynamics of each robot, built once per test module: the CasADi Functions of
+    gen.model.build_model, and the C that gen.emit generates from them into a temporary folder,
+    compiled with the strict flags and loaded by wamrc.compiled.CompiledDynamics."""
+
+    def __init__(self, directory: Path):
+        self.directory = directory
+        self._models: dict[tuple[str, bool], SymbolicModel] = {}
+        self._compiled: dict[tuple[str, bool], CompiledDynamics] = {}
+
+    def model(self, robot: Robot, runtime_parameters: bool) -> SymbolicModel:
+        key = (robot.name, runtime_parameters)
+        if key not in self._models:
+            self._models[key] = build_model(robot, runtime_parameters)
+        return self._models[key]
+
+    def values(self, backend: str, robot: Robot, states, p=None) -> dict[str, np.ndarray]:
+        runtime_parameters = p is not None
+        model = self.model(robot, runtime_parameters)
+        if backend == "casadi":
+            return casadi_values(model.functions, states, p)
+        key = (robot.name, runtime_parameters)
+        if key not in self._compiled:
+            folder = emit(model, self.directory / "generated")
+            self._compiled[key] = CompiledDynamics.load(folder, build_dir=self.directory / "build")
+        assert self._compiled[key].name == model.name and self._compiled[key].ndof == robot.ndof
+        return compiled_values(self._compiled[key], states, p)
 
 
 def relative_errors(ours: np.ndarray, reference: np.ndarray) -> np.ndarray:
@@ -98,6 +142,16 @@ def assert_agree(ours: dict[str, np.ndarray], reference: dict[str, np.ndarray], 
 @pytest.fixture(scope="module", params=sorted(ROBOTS))
 def robot(request) -> Robot:
     return load(ROBOTS[request.param])
+
+
+@pytest.fixture(scope="module")
+def ours(tmp_path_factory) -> Implementations:
+    return Implementations(tmp_path_factory.mktemp("pinocchio_crosscheck"))
+
+
+@pytest.fixture(params=BACKENDS)
+def backend(request) -> str:
+    return request.param
 
 
 def test_reference_model_carries_the_dh_frames(robot):
@@ -122,10 +176,10 @@ def test_reference_dh_frames_of_the_wam_at_zero():
         np.testing.assert_allclose(origins[i - 1], origin, rtol=0, atol=1e-15)
 
 
-def test_constant_model_equals_pinocchio_from_dh(robot):
+def test_constant_model_equals_pinocchio_from_dh(robot, ours, backend):
     states = random_states(robot, seed=1)
-    ours = casadi_values(build_model(robot).functions, states)
-    assert_agree(ours, pinocchio_values(ref.model_from_robot(robot), states), f"{robot.name} constant model")
+    values = ours.values(backend, robot, states)
+    assert_agree(values, pinocchio_values(ref.model_from_robot(robot), states), f"{robot.name} {backend}")
 
 
 def test_parameter_vector_is_pinocchios_dynamic_parameters(robot):
@@ -133,15 +187,15 @@ def test_parameter_vector_is_pinocchios_dynamic_parameters(robot):
     np.testing.assert_allclose(robot.standard_parameters(), expected, rtol=1e-15, atol=1e-15)
 
 
-def test_parameter_model_with_standard_parameters_equals_pinocchio(robot):
+def test_parameter_model_with_standard_parameters_equals_pinocchio(robot, ours, backend):
     states = random_states(robot, seed=2)
-    ours = casadi_values(build_model(robot, runtime_parameters=True).functions, states, robot.standard_parameters())
-    assert_agree(ours, pinocchio_values(ref.model_from_robot(robot), states), f"{robot.name} p = standard")
+    values = ours.values(backend, robot, states, robot.standard_parameters())
+    assert_agree(values, pinocchio_values(ref.model_from_robot(robot), states), f"{robot.name} {backend} p = standard")
 
 
-def test_parameter_model_with_perturbed_parameters_equals_pinocchio(robot):
+def test_parameter_model_with_perturbed_parameters_equals_pinocchio(robot, ours, backend):
     """Other (physical) inertias: mass x U(0.5, 2), COM moved by up to 5 cm, tensor about the COM
-    rotated and its principal moments scaled; p is Pinocchio's toDynamicParameters of them."""
+    scaled by U(0.8, 1.25) and rotated; p is Pinocchio's toDynamicParameters of them."""
     rng = np.random.default_rng(3)
     perturbed = []
     for link in robot.links:
@@ -152,18 +206,19 @@ def test_parameter_model_with_perturbed_parameters_equals_pinocchio(robot):
     p = np.concatenate([inertia.toDynamicParameters() for inertia in perturbed])
     assert not np.allclose(p, robot.standard_parameters())
     states = random_states(robot, seed=4)
-    ours = casadi_values(build_model(robot, runtime_parameters=True).functions, states, p)
+    values = ours.values(backend, robot, states, p)
     reference = pinocchio_values(ref.model_from_robot(robot, perturbed), states)
-    assert_agree(ours, reference, f"{robot.name} p = perturbed")
+    assert_agree(values, reference, f"{robot.name} {backend} p = perturbed")
 
 
 @pytest.mark.parametrize("name, urdf_model", [("panda", ref.panda_arm_urdf_model), ("ur5", ref.ur5_urdf_model)])
-def test_vendor_robot_equals_pinocchio_from_urdf(name, urdf_model):
+def test_vendor_robot_equals_pinocchio_from_urdf(name, urdf_model, ours, backend):
     """Panda: the URDF without panda_hand, panda_hand_tcp and the fingers (removed from the XML
     before parsing, so nothing is merged into link 7; see test_robot_files_match_urdf). UR5:
     the URDF's zero pose is the DH zero pose and its joint angles are q (checked there too),
-    so q is passed unchanged."""
+    so q is passed unchanged; its 12-digit pi/2 in joint origins is read as pi/2
+    (pinocchio_reference.ROUNDED_ANGLES)."""
     robot = load(name)
     states = random_states(robot, seed=5)
-    ours = casadi_values(build_model(robot).functions, states)
-    assert_agree(ours, pinocchio_values(urdf_model(), states), f"{name} vs its URDF")
+    values = ours.values(backend, robot, states)
+    assert_agree(values, pinocchio_values(urdf_model(), states), f"{name} {backend} vs its URDF")

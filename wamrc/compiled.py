@@ -51,7 +51,8 @@ class CompiledDynamics:
     ndof: int
     runtime_parameters: bool
     library_path: Path
-    _functions: dict[str, Callable]
+    functions: dict[str, Callable]  # ctypes functions, argtypes set: (POINTER(c_double), ...)
+    _unchecked: dict[str, Callable]
 
     @classmethod
     def load(
@@ -70,13 +71,17 @@ class CompiledDynamics:
         name = manifest["name"]
         library = compile_library(folder, name, Path(build_dir) if build_dir else CACHE_DIR, tuple(cflags))
         handle = ctypes.CDLL(str(library))
-        functions = {}
+        functions, unchecked = {}, {}
         for quantity, (inputs, outputs) in SIGNATURES.items():
             function = getattr(handle, f"{name}_{quantity}")
             function.restype = None
             function.argtypes = [_DOUBLE_POINTER] * (len(inputs) + len(outputs) + manifest["runtime_parameters"])
             functions[quantity] = function
-        return cls(name, manifest["ndof"], manifest["runtime_parameters"], library, functions)
+            # bind() checks its arrays once; a second handle without argtypes skips ctypes'
+            # per-call conversion of the already-typed pointers (about 3x less call overhead).
+            unchecked[quantity] = handle[f"{name}_{quantity}"]
+            unchecked[quantity].restype = None
+        return cls(name, manifest["ndof"], manifest["runtime_parameters"], library, functions, unchecked)
 
     @property
     def nparams(self) -> int:
@@ -102,7 +107,7 @@ class CompiledDynamics:
             raise TypeError(f"{quantity} takes arrays {list(names)}, got {sorted(arrays)}")
         outputs = SIGNATURES[quantity][1]
         pointers = [self._pointer(name, arrays[name], writable=name in outputs) for name in names]
-        return functools.partial(self._functions[quantity], *pointers)
+        return functools.partial(self._unchecked[quantity], *pointers)
 
     def mass_matrix(self, q, p=None) -> np.ndarray:
         """M(q), ndof x ndof."""
@@ -125,11 +130,17 @@ class CompiledDynamics:
             raise TypeError(f"{self.name}_{quantity}: p is {'required' if self.runtime_parameters else 'not accepted'}")
         names, (output_name,) = SIGNATURES[quantity]
         output = np.empty(self.size(output_name))
-        values = dict(zip(names, inputs), p=p) if p is not None else dict(zip(names, inputs))
-        values = {name: np.ascontiguousarray(value, dtype=np.float64) for name, value in values.items()}
-        values[output_name] = output
-        self.bind(quantity, **values)()
+        arrays = [self._input(name, value) for name, value in zip(names, inputs)] + [output]
+        if p is not None:
+            arrays.append(self._input("p", p))
+        self.functions[quantity](*(array.ctypes.data_as(_DOUBLE_POINTER) for array in arrays))
         return output
+
+    def _input(self, name: str, value) -> np.ndarray:
+        array = np.ascontiguousarray(value, dtype=np.float64)
+        if array.size != self.size(name):
+            raise ValueError(f"{name} must hold {self.size(name)} doubles, got shape {array.shape}")
+        return array
 
     def _pointer(self, name: str, array: np.ndarray, writable: bool):
         if not isinstance(array, np.ndarray) or array.dtype != np.float64 or not array.flags.c_contiguous:

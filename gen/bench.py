@@ -1,0 +1,250 @@
+"""`python -m gen.bench`: the generated C against Pinocchio's C++, and the generator's speed.
+
+Run time: for each robot, the generated NAME_dynamics.c (gen.emit) and Pinocchio's rnea, crba,
+nonLinearEffects (on a copy of the model with zero gravity, which is V = C(q, qd) qd) and
+computeGeneralizedGravity (gen/bench_pinocchio.cpp) are linked into one C harness
+(gen/bench_harness.c) and called through the same function-pointer loop over pre-generated
+random states: wall ns/call (best of a few runs of >= 1e6 calls) and, under
+`valgrind --tool=callgrind`, instructions per call of the measured loop. Everything is built
+with -O3 -march=x86-64-v3 (valgrind cannot run AVX-512) in build/bench/; Pinocchio's object
+file takes minutes to compile and is cached under a hash of its source, flags and compiler.
+Before timing, the harness checks that both sides compute the same numbers.
+
+Generation time: `python -m gen wam7` in a fresh interpreter (cold), and synthetic N-DOF chains
+(gen.bench_models.synthetic_robot_file) for N = 3..12, all written to a temporary folder.
+
+Timings are reported, never asserted (the tests check op counts and correctness instead).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import re
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gen.emit import write_generated
+from gen.model import build_model
+from gen.opcount import count_operations
+from gen.robot import Robot, load
+
+REPOSITORY = Path(__file__).resolve().parent.parent
+BUILD_DIR = REPOSITORY / "build" / "bench"
+HERE = Path(__file__).resolve().parent
+HARNESS_C = HERE / "bench_harness.c"
+PINOCCHIO_CPP = HERE / "bench_pinocchio.cpp"
+QUANTITIES = ("inverse_dynamics", "mass_matrix", "coriolis", "gravity")
+OPTIMISATION = ["-O3", "-march=x86-64-v3", "-DNDEBUG"]
+PINOCCHIO_DEFINES = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+                     "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12"]
+TARGET_RATIO = 0.5
+GENERATION_TARGETS = {"wam7": 10.0, 12: 60.0}
+
+
+def _prefix() -> Path:
+    from gen.bench_models import PREFIX
+
+    return PREFIX
+
+
+def _run(command: list[str], **kwargs) -> subprocess.CompletedProcess:
+    result = subprocess.run(command, capture_output=True, text=True, **kwargs)
+    if result.returncode != 0:
+        raise RuntimeError(f"{' '.join(map(str, command))} failed ({result.returncode}):\n{result.stderr[-3000:]}")
+    return result
+
+
+def pinocchio_object(build_dir: Path) -> Path:
+    """Pinocchio's side compiled once; cached by a hash of source, flags, compiler, version."""
+    import pinocchio
+
+    prefix = _prefix()
+    flags = ["-std=c++17", *OPTIMISATION, *PINOCCHIO_DEFINES, "-Wno-deprecated-declarations",
+             f"-I{prefix / 'include'}", f"-I{prefix / 'include' / 'eigen3'}"]
+    compiler = _run(["c++", "--version"]).stdout
+    key = hashlib.sha256("\0".join([PINOCCHIO_CPP.read_text(), *flags, compiler, pinocchio.__version__]).encode())
+    target = build_dir / f"pinocchio-{key.hexdigest()[:16]}.o"
+    if not target.exists():
+        print(f"compiling Pinocchio's side (cached afterwards as {target.name}; takes minutes)...", flush=True)
+        started = time.perf_counter()
+        partial = target.with_suffix(".partial.o")
+        _run(["c++", *flags, "-c", str(PINOCCHIO_CPP), "-o", str(partial)])
+        partial.rename(target)
+        print(f"  done in {time.perf_counter() - started:.0f} s", flush=True)
+    return target
+
+
+@dataclass(frozen=True)
+class Harness:
+    robot: Robot
+    executable: Path
+    model_text: Path
+    states: Path
+    model_source: str
+
+
+def write_states(path: Path, ndof: int, count: int, seed: int) -> None:
+    """count random (q, qd, qdd), uniform in [-pi, pi]^3N, as the harness reads them."""
+    values = np.random.default_rng(seed).uniform(-np.pi, np.pi, (count, 3 * ndof))
+    path.write_bytes(struct.pack("<ii", count, ndof) + values.astype("<f8").tobytes())
+
+
+def build_harness(robot: Robot, build_dir: Path, pin_object: Path | None, states: int) -> Harness:
+    """Generate robot's C with gen.emit, and link it with the harness (and Pinocchio)."""
+    folder = build_dir / robot.name
+    shutil.rmtree(folder, ignore_errors=True)
+    generated = folder / "generated"
+    generated.mkdir(parents=True)
+    write_generated(build_model(robot), generated)
+    model_text, source = folder / "pinocchio_model.txt", "none"
+    if pin_object is not None:
+        from gen.bench_models import pinocchio_model
+
+        model, source = pinocchio_model(robot)
+        model.saveToText(str(model_text))
+    states_path = folder / "states.bin"
+    write_states(states_path, robot.ndof, states, seed=sum(map(ord, robot.name)))
+    defines = [f"-DROBOT={robot.name}", f'-DROBOT_HEADER="{robot.name}_dynamics.h"', f"-DROBOT_NDOF_VALUE={robot.ndof}"]
+    objects = []
+    for name, source_file, extra in (
+        ("dynamics.o", generated / f"{robot.name}_dynamics.c", []),
+        ("harness.o", HARNESS_C, [*defines, f"-I{generated}"] + ([] if pin_object else ["-DWITHOUT_PINOCCHIO"])),
+    ):
+        _run(["cc", "-std=c99", *OPTIMISATION, *extra, "-c", str(source_file), "-o", str(folder / name)])
+        objects.append(str(folder / name))
+    executable = folder / "bench"
+    link = ["c++", *objects, "-o", str(executable), "-lm"]
+    if pin_object is not None:
+        lib = _prefix() / "lib"
+        link[1:1] = [str(pin_object)]
+        link += [f"-L{lib}", f"-Wl,-rpath,{lib}", "-lboost_serialization"]
+    _run(link)
+    return Harness(robot, executable, model_text, states_path, source)
+
+
+def check_agreement(harness: Harness) -> dict[str, float]:
+    output = _run([str(harness.executable), "check", str(harness.model_text), str(harness.states)]).stdout
+    return {name: float(value) for name, value in (line.split() for line in output.splitlines())}
+
+
+def wall_time(harness: Harness, side: str, quantity: str, calls: int) -> float:
+    output = _run([str(harness.executable), "time", side, quantity, str(harness.model_text),
+                   str(harness.states), str(calls)]).stdout
+    return float(output.split()[0])
+
+
+def instructions_per_call(harness: Harness, side: str, quantity: str, calls: int, scratch: Path) -> float:
+    """Instructions executed inside the measured loop under callgrind, per call."""
+    out_file = scratch / f"callgrind.{harness.robot.name}.{side}.{quantity}"
+    result = _run(["valgrind", "--tool=callgrind", "--collect-atstart=no", "--toggle-collect=run_kernel*",
+                   f"--callgrind-out-file={out_file}", str(harness.executable), "time", side, quantity,
+                   str(harness.model_text), str(harness.states), str(calls)])
+    match = re.search(r"Collected\s*:\s*(\d+)", result.stderr)
+    if not match:
+        raise RuntimeError(f"no callgrind summary in:\n{result.stderr[-2000:]}")
+    # run_kernel runs twice: the warm-up (min(states, calls) calls) and the measured calls
+    warm_up = min(calls, _state_count(harness.states))
+    return int(match.group(1)) / (calls + warm_up)
+
+
+def _state_count(path: Path) -> int:
+    return struct.unpack("<i", path.read_bytes()[:4])[0]
+
+
+def generation_time(robot_argument: str, out_dir: Path) -> float:
+    """Wall time of `python -m gen ROBOT --out DIR` in a fresh interpreter."""
+    started = time.perf_counter()
+    _run([sys.executable, "-m", "gen", robot_argument, "--out", str(out_dir)], cwd=REPOSITORY)
+    return time.perf_counter() - started
+
+
+def run_time_table(args) -> None:
+    build_dir = Path(args.build_dir)
+    build_dir.mkdir(parents=True, exist_ok=True)
+    pin_object = None if args.skip_pinocchio else pinocchio_object(build_dir)
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="gen-bench-") as scratch:
+        for name in args.robots:
+            robot = load(name)
+            harness = build_harness(robot, build_dir, pin_object, args.states)
+            counts = {q: count_operations(f) for q, f in build_model(robot).functions.items()}
+            if pin_object is not None:
+                agreement = check_agreement(harness)
+                print(f"{robot.name}: Pinocchio model from {harness.model_source}; max relative difference "
+                      + ", ".join(f"{q} {agreement[q]:.1e}" for q in QUANTITIES), flush=True)
+            for quantity in QUANTITIES:
+                sides = ["ours"] + ([] if pin_object is None else ["pinocchio"])
+                best = {side: float("inf") for side in sides}
+                for _ in range(args.repeats):
+                    for side in sides:
+                        best[side] = min(best[side], wall_time(harness, side, quantity, args.calls))
+                instructions = {} if args.skip_valgrind else {
+                    side: instructions_per_call(harness, side, quantity, args.valgrind_calls, Path(scratch))
+                    for side in sides}
+                rows.append((robot.name, quantity, counts[quantity], best, instructions))
+    print()
+    print(f"{'robot':7} {'function':17} {'mul/add':>9} {'ours ns':>8} {'Pin. ns':>8} {'ratio':>6} "
+          f"{'ours instr':>10} {'Pin. instr':>10}")
+    for robot_name, quantity, counts, best, instructions in rows:
+        pin_ns = best.get("pinocchio")
+        ratio = f"{best['ours'] / pin_ns:6.2f}" if pin_ns else f"{'-':>6}"
+        flag = "" if not pin_ns or best["ours"] / pin_ns <= TARGET_RATIO else "  (> 0.5)"
+        print(f"{robot_name:7} {quantity:17} {counts['mul']:>4}/{counts['add']:<4} {best['ours']:8.1f} "
+              f"{(f'{pin_ns:8.1f}' if pin_ns else '       -')} {ratio} "
+              f"{instructions.get('ours', float('nan')):10.0f} {instructions.get('pinocchio', float('nan')):10.0f}{flag}")
+    print(f"\nwall: best of {args.repeats} runs of {args.calls} calls over {args.states} random states; "
+          f"instructions: callgrind, {args.valgrind_calls} calls; ratio = ours / Pinocchio (target <= {TARGET_RATIO})")
+
+
+def run_generation_table(args) -> None:
+    from gen.bench_models import synthetic_robot_file
+
+    with tempfile.TemporaryDirectory(prefix="gen-bench-generation-") as scratch:
+        folder = Path(scratch)
+        seconds = generation_time("wam7", folder)
+        print(f"\npython -m gen wam7 (cold, fresh interpreter): {seconds:.2f} s (target <= {GENERATION_TARGETS['wam7']:.0f} s)")
+        print(f"\n{'N':>3} {'generation s':>12}   (synthetic standard-DH revolute chain, python -m gen FILE)")
+        for ndof in range(3, args.max_ndof + 1):
+            path = folder / f"chain{ndof}.toml"
+            path.write_text(synthetic_robot_file(ndof))
+            seconds = generation_time(str(path), folder)
+            target = f"   (target <= {GENERATION_TARGETS[ndof]:.0f} s)" if ndof in GENERATION_TARGETS else ""
+            print(f"{ndof:>3} {seconds:12.2f}{target}", flush=True)
+
+
+def parser() -> argparse.ArgumentParser:
+    result = argparse.ArgumentParser(prog="python -m gen.bench", description=__doc__.splitlines()[0])
+    result.add_argument("--robots", nargs="+", default=["wam7", "panda", "ur5"], metavar="NAME|FILE")
+    result.add_argument("--calls", type=int, default=1_000_000, help="calls per wall-time run (default %(default)s)")
+    result.add_argument("--repeats", type=int, default=3, help="wall-time runs, best taken (default %(default)s)")
+    result.add_argument("--states", type=int, default=1000, help="pre-generated random states (default %(default)s)")
+    result.add_argument("--valgrind-calls", type=int, default=20_000, help="calls under callgrind (default %(default)s)")
+    result.add_argument("--max-ndof", type=int, default=12, help="largest synthetic chain timed (default %(default)s)")
+    result.add_argument("--build-dir", default=str(BUILD_DIR), help="build folder (default %(default)s)")
+    result.add_argument("--skip-pinocchio", action="store_true", help="time the generated C only")
+    result.add_argument("--skip-valgrind", action="store_true", help="no instruction counts")
+    result.add_argument("--skip-runtime", action="store_true", help="no run-time table")
+    result.add_argument("--skip-generation", action="store_true", help="no generation-time table")
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    if not args.skip_runtime:
+        run_time_table(args)
+    if not args.skip_generation:
+        run_generation_table(args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

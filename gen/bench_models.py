@@ -1,0 +1,97 @@
+"""Pinocchio models for the benchmark (gen.bench), and synthetic robot files for timing the
+generator.
+
+Panda and UR5 come from example-robot-data's URDFs (the Panda without its hand and fingers, so
+that link 7 is the bare arm link of gen/robots/panda.toml); every other robot is built from its
+robot file: DH constant parts from gen.geometry at q = 0, revolute/prismatic z joints.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import sympy as sp
+
+from gen.geometry import link_transform
+from gen.robot import Robot
+from gen.symbolic import SYMPY
+
+PREFIX = Path(pin.__file__).parents[4]  # site-packages/cmeel.prefix
+URDFS = {
+    "panda": (PREFIX / "share/example-robot-data/robots/panda_description/urdf/panda.urdf",
+              ("panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger")),
+    "ur5": (PREFIX / "share/example-robot-data/robots/ur_description/urdf/ur5_robot.urdf", ()),
+}
+
+
+def pinocchio_model(robot: Robot) -> tuple[pin.Model, str]:
+    """The Pinocchio model to benchmark against and where it came from."""
+    if robot.name in URDFS:
+        path, removed = URDFS[robot.name]
+        model = pin.buildModelFromXML(_urdf_without(path, removed))
+        model.gravity.linear = np.array(robot.gravity, dtype=float)
+        return model, f"URDF {path.name}" + (" without hand" if removed else "")
+    return model_from_robot(robot), f"robot file {robot.source.name}"
+
+
+def _urdf_without(path: Path, removed: tuple[str, ...]) -> str:
+    root = ElementTree.parse(path).getroot()
+    for element in list(root):
+        if element.tag == "link" and element.get("name") in removed:
+            root.remove(element)
+        elif element.tag == "joint" and {element.find("parent").get("link"),
+                                         element.find("child").get("link")} & set(removed):
+            root.remove(element)
+    return ElementTree.tostring(root, encoding="unicode")
+
+
+def _constant_part(robot: Robot, index: int) -> pin.SE3:
+    """^{i-1}T_i at q = 0, i.e. the DH row without the joint motion Rz(q) / Tz(q)."""
+    matrix = link_transform(robot.links[index], robot.convention, sp.Integer(0), SYMPY)
+    return pin.SE3(np.array(matrix.evalf(), dtype=float))
+
+
+def model_from_robot(robot: Robot) -> pin.Model:
+    """Standard DH: ^{i-1}T_i(q) = Rz(q) C_i, so joint i sits in frame i-1 and link i's inertia
+    (frame i) is C_i-transformed into it. Modified DH: ^{i-1}T_i(q) = C_i Rz(q)."""
+    model = pin.Model()
+    model.name = robot.name
+    model.gravity.linear = np.array(robot.gravity, dtype=float)
+    parent, previous = 0, pin.SE3.Identity()
+    for i, link in enumerate(robot.links):
+        constant = _constant_part(robot, i)
+        inertia = pin.Inertia(link.mass, np.array(link.com), np.array(link.inertia_tensor()))
+        if robot.convention == "standard":
+            placement, inertia = previous, constant.act(inertia)
+        else:
+            placement = constant
+        joint = pin.JointModelRZ() if link.revolute else pin.JointModelPZ()
+        parent = model.addJoint(parent, joint, placement, f"joint{i + 1}")
+        model.appendBodyToJoint(parent, inertia, pin.SE3.Identity())
+        previous = constant
+    return model
+
+
+def synthetic_robot_file(ndof: int) -> str:
+    """A TOML robot file of an N-DOF revolute chain (standard DH, alpha alternating -pi/2,
+    pi/2; link lengths and inertias varying with i) for timing the generator."""
+    rows = []
+    for i in range(ndof):
+        mass = 3.0 / (1 + 0.3 * i)
+        rows.append(
+            "[[link]]\n"
+            'joint = "revolute"\n'
+            f"a = {0.05 * (i % 3)}\n"
+            f'alpha = "{"-" if i % 2 == 0 else ""}pi/2"\n'
+            f"d = {0.3 if i % 2 == 0 else 0.0}\n"
+            "theta = 0.0\n"
+            f"mass = {mass:.6f}\n"
+            f"com = [{0.01 * (i % 4):.3f}, {0.1 / (1 + i):.4f}, {-0.02 * math.cos(i):.4f}]\n"
+            f"inertia = [{0.02 * mass:.6f}, {0.018 * mass:.6f}, {0.012 * mass:.6f}, 0.0001, -0.0002, 0.0003]\n"
+        )
+    header = f'name = "chain{ndof}"\nconvention = "standard"\ngravity = [0.0, 0.0, -9.81]\n\n'
+    return header + "\n".join(rows)

@@ -1,0 +1,123 @@
+"""`python -m gen` through subprocess: writing, --check, determinism across processes, and bad
+robot files (one-line `error: file: field: reason`, exit 2, nothing written, no traceback)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gen.emit import file_names
+
+VALID = """\
+name = "twolink"
+convention = "standard"
+gravity = [0.0, -9.81, 0.0]
+
+[[link]]
+joint = "revolute"
+a = 0.5
+alpha = "pi/2"
+d = 0.1
+theta = 0
+mass = 2.0
+com = [-0.25, 0.0, 0.0]
+inertia = [0.01, 0.02, 0.02, 0.0, 0.0, 0.0]
+
+[[link]]
+joint = "prismatic"
+a = 0.0
+alpha = 0
+d = 0.2
+theta = 0
+mass = 1.0
+com = [0.0, 0.0, -0.1]
+inertia = [0.003, 0.003, 0.001, 0.0, 0.0, 0.0]
+"""
+
+# (case, text replaced in VALID, replacement, field named, phrase of the reason)
+BAD_FILES = [
+    ("missing field", "mass = 2.0\n", "", "link[1].mass", "missing"),
+    ("wrong type", "a = 0.5", 'a = "half"', "link[1].a", "must be a number, got str"),
+    ("unknown joint type", 'joint = "prismatic"', 'joint = "helical"', "link[2].joint", "unknown value 'helical'"),
+    ("negative mass", "mass = 1.0", "mass = -1.0", "link[2].mass", "must be positive"),
+    ("non-PD inertia", "[0.01, 0.02, 0.02, 0.0, 0.0, 0.0]", "[0.01, 0.02, 0.02, 0.03, 0.0, 0.0]",
+     "link[1].inertia", "not positive definite"),
+    ("triangle inequality", "[0.003, 0.003, 0.001, 0.0, 0.0, 0.0]", "[0.001, 0.001, 0.003, 0.0, 0.0, 0.0]",
+     "link[2].inertia", "triangle inequality"),
+    ("NaN", "d = 0.1", "d = nan", "link[1].d", "must be finite, got nan"),
+    ("bad name", 'name = "twolink"', 'name = "Two-Link"', "name", "not a C identifier"),
+]
+
+
+def run_gen(*args: str | Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "gen", *map(str, args)], capture_output=True, text=True)
+
+
+def test_usage():
+    result = run_gen("--help")
+    assert result.returncode == 0
+    words = " ".join(result.stdout.split())
+    assert words.startswith("usage: python -m gen [-h] [--out DIR] [--check] [--runtime-parameters] NAME|FILE")
+
+
+def test_writes_a_robot_file_and_checks_it(tmp_path):
+    robot = tmp_path / "twolink.toml"
+    robot.write_text(VALID)
+    out = tmp_path / "out"
+    result = run_gen(robot, "--out", out)
+    assert (result.returncode, result.stderr) == (0, "")
+    assert result.stdout == f"wrote {out / 'twolink'}\n"
+    assert sorted(p.name for p in (out / "twolink").iterdir()) == sorted(file_names("twolink"))
+    result = run_gen(robot, "--out", out, "--check")
+    assert (result.returncode, result.stdout) == (0, f"{out / 'twolink'} is up to date\n")
+    header = out / "twolink" / "twolink_dynamics.h"
+    header.write_text(header.read_text().replace("TWOLINK_NDOF 2", "TWOLINK_NDOF 3"))
+    result = run_gen(robot, "--out", out, "--check")
+    assert result.returncode == 1
+    assert result.stderr.splitlines()[0] == f"stale: {header}"
+    robot.write_text(VALID.replace("mass = 1.0", "mass = 1.5"))
+    result = run_gen(robot, "--out", out, "--check")
+    assert result.returncode == 1
+    stale = {line for line in result.stderr.splitlines() if line.startswith("stale: ")}
+    assert stale == {f"stale: {out / 'twolink' / name}" for name in file_names("twolink")}
+
+
+def test_check_fails_when_the_folder_is_missing(tmp_path):
+    result = run_gen("planar1", "--out", tmp_path, "--check")
+    assert result.returncode == 1
+    assert result.stderr.splitlines()[0] == f"missing: {tmp_path / 'planar1'}"
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("flags", [(), ("--runtime-parameters",)], ids=["numeric", "runtime-parameters"])
+def test_two_processes_write_identical_bytes(flags, tmp_path):
+    for out in ("first", "second"):
+        assert run_gen("wam7", "--out", tmp_path / out, *flags).returncode == 0
+    name = "wam7_params" if flags else "wam7"
+    first, second = tmp_path / "first" / name, tmp_path / "second" / name
+    assert sorted(p.name for p in first.iterdir()) == sorted(file_names(name))
+    for path in first.iterdir():
+        assert path.read_bytes() == (second / path.name).read_bytes(), path.name
+
+
+@pytest.mark.parametrize("case, old, new, field, reason", BAD_FILES, ids=[case[0] for case in BAD_FILES])
+def test_bad_robot_files_give_one_line_and_exit_2(case, old, new, field, reason, tmp_path):
+    assert old in VALID
+    robot = tmp_path / "bad.toml"
+    robot.write_text(VALID.replace(old, new, 1))
+    out = tmp_path / "out"
+    result = run_gen(robot, "--out", out)
+    assert result.returncode == 2
+    assert result.stdout == ""
+    assert result.stderr.startswith(f"error: {robot}: {field}: ") and reason in result.stderr
+    assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
+    assert not out.exists()
+
+
+def test_a_missing_robot_file_is_a_one_line_error(tmp_path):
+    result = run_gen(tmp_path / "nowhere.toml", "--out", tmp_path / "out")
+    assert result.returncode == 2
+    assert result.stderr == f"error: {tmp_path / 'nowhere.toml'}: file: No such file or directory\n"

@@ -1,0 +1,56 @@
+"""The README's firmware snippets (tests/firmware/: Makefile, CMakeLists.txt, main.c) build
+generated/wam7 into a static library with the strict flags, link main.c against it, and the
+program prints the inverse dynamics the saved CasADi Function computes."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from gen.emit import emit
+from gen.model import build_model
+from gen.robot import load
+
+FIRMWARE = Path(__file__).parent / "firmware"
+
+
+@pytest.fixture(scope="module")
+def wam7(tmp_path_factory) -> Path:
+    return emit(build_model(load("wam7")), tmp_path_factory.mktemp("generated"))
+
+
+def expected_torques(folder: Path) -> np.ndarray:
+    """tau at main.c's state: q_i = 0.1 (i + 1), qd_i = 0.2 - 0.05 i, qdd_i = 0.3 - 0.1 i."""
+    i = np.arange(7)
+    function = ca.Function.load(str(folder / "wam7_inverse_dynamics.casadi"))
+    return np.asarray(function(q=0.1 * (i + 1), qd=0.2 - 0.05 * i, qdd=0.3 - 0.1 * i)["tau"]).reshape(-1)
+
+
+def assert_prints_torques(program: Path, folder: Path) -> None:
+    printed = subprocess.run([program], capture_output=True, text=True, check=True).stdout.split()
+    expected = expected_torques(folder)
+    np.testing.assert_allclose(np.array(printed, dtype=float), expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+
+
+def run(command: list, cwd: Path) -> None:
+    result = subprocess.run([str(part) for part in command], cwd=cwd, capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_make_builds_the_static_library_and_the_program(wam7, tmp_path):
+    build = tmp_path / "build"
+    run(["make", "-f", FIRMWARE / "Makefile", f"GENERATED={wam7}", f"BUILD={build}"], cwd=tmp_path)
+    assert (build / "libwam7_dynamics.a").is_file()
+    assert_prints_torques(build / "main", wam7)
+
+
+def test_cmake_builds_the_static_library_and_the_program(wam7, tmp_path):
+    build = tmp_path / "build"
+    run(["cmake", "-S", FIRMWARE, "-B", build, f"-DGENERATED={wam7}"], cwd=tmp_path)
+    run(["cmake", "--build", build], cwd=tmp_path)
+    assert (build / "libwam7_dynamics.a").is_file()
+    assert_prints_torques(build / "main", wam7)

@@ -1,0 +1,456 @@
+"""Case 1 of the thesis (section 5.4): the perfectly linearised joint 2 with friction; Table 1.
+
+Plant (eq. 173): the double integrator x1' = x2, x2' = u + f(x) with the friction acceleration
+f(x) = -(d0 + d1 |sin(R x1)|) x2 (eq. 172, R = 28.25), starting at rest, reference eq. 179,
+60 s, the 7 (d0, d1) rows of Table 1, for the repetitive (RC, eq. 140) and computed-torque (CT,
+eq. 128) controllers. Metrics: int |e| dt and int |u| dt over [17, 60] s and [0, 60] s, with
+u = nu, the acceleration input (errata: the tables' "int e dt" mean int |e| dt).
+
+Two ways of simulating:
+
+- `simulate_sampled`: what the thesis says it did (section 5.4.2): forward Euler at 1 ms, the
+  controller updated every 1 ms and u held between updates. Integrals are left Riemann sums
+  Ts sum_k |.|_k (exact for the held u).
+- `simulate_continuous`: the continuous-time loop for a static law (CT), integrated with
+  classical fourth-order Runge-Kutta at 1 ms, the integrals of |e| and |u| carried as two
+  extra states. Its error against scipy's DOP853 at rtol 1e-11 is below 1e-6 in every entry
+  (tests/test_case1.py, slow), far under the printed digits.
+
+Which reproduces Table 1 (`table1`, asserted entry by entry in tests/test_case1.py):
+
+- RC columns: forward Euler at 1 ms with the thesis' gains and L = 0.984 s (D = 984 samples;
+  L = 0.984137 s gives the same D). 25 of 28 RC entries match to the printed digits; the
+  full-horizon int |u| of rows (0.1, 0), (0.01, 0.01), (0.1, 0.1) do not (see
+  `UNREPRODUCED`).
+- CT columns: only the continuous-time simulation; forward Euler at 1 ms gives
+  int_17^60 |e| = 0.0319 at d0 = d1 = 0 instead of 0.0000 (the Euler error of the double
+  integrator, a steady 1 ms lag). All 28 CT entries match, with rows (0, 0.01)/(0.01, 0) and
+  (0, 0.1)/(0.1, 0) swapped in the thesis' full-horizon CT columns (errata).
+
+Printed digits: the e columns are printed with 4 decimals; all 28 u entries end in 0
+(324,30; 344,20; ...): they are 4 significant digits padded to 2 decimals. The proof is
+CT at d = 0, where e = 0 and u = r'' exactly: int_17^60 |r''| dt = 43 * 0.3 (2 pi)^2 (2/pi) =
+103.2 pi = 324.2124..., printed 324,20; and int_0^60 |r''| dt = 344.0022, printed 344,00.
+So u entries are compared at 0.1, e entries at 0.0001 (`PRINTED_DECIMALS`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wamrc.computed_torque import ComputedTorque
+from wamrc.figures import COLORS, label_axes, new_figure, save_figure
+from wamrc.friction import CASE1_TRANSMISSION_RATIO, friction
+from wamrc.gains import THESIS_GAINS, RepetitiveGains
+from wamrc.progress import Progress
+from wamrc.repetitive import (SAMPLE_TIME, THESIS_CUTOFF, THESIS_DELAY, Controller,
+                              RepetitiveController, corrected_delay, frequency_response)
+from wamrc.trajectories import PeriodicReference, case1_reference
+
+HORIZON = 60.0
+"""Simulated time [s] (section 5.4.2)."""
+
+STEADY_FROM = 17.0
+"""Start of the steady-state window [s]: from 17 s the reference is periodic (eq. 179)."""
+
+ROWS: tuple[tuple[float, float], ...] = (
+    (0.0, 0.0), (0.0, 0.01), (0.0, 0.1), (0.01, 0.0), (0.1, 0.0), (0.01, 0.01), (0.1, 0.1))
+"""The (d0, d1) [1/s] of Table 1's rows, in the thesis' order."""
+
+QUANTITIES = ("e", "u")
+WINDOWS = ("17-60", "0-60")
+CONTROLLERS = ("RC", "CT")
+COLUMNS: tuple[tuple[str, str, str], ...] = tuple(
+    (quantity, window, controller) for window in WINDOWS for quantity in QUANTITIES
+    for controller in CONTROLLERS)
+"""Table 1's 8 columns as (quantity, window, controller), in the thesis' order."""
+
+PRINTED_DECIMALS = {"e": 4, "u": 1}
+"""Resolution at which the thesis' entries are compared (module docstring)."""
+
+THESIS_TABLE1: dict[tuple[float, float], tuple[float, ...]] = {
+    (0.0, 0.0): (0.0028, 0.0000, 324.30, 324.20, 0.0044, 0.0000, 344.20, 344.00),
+    (0.0, 0.01): (0.0028, 0.0032, 324.30, 324.10, 0.0044, 0.0054, 344.20, 343.80),
+    (0.0, 0.1): (0.0028, 0.0317, 324.30, 323.00, 0.0044, 0.0534, 344.20, 342.10),
+    (0.01, 0.0): (0.0028, 0.0050, 324.30, 324.00, 0.0044, 0.0034, 344.20, 343.90),
+    (0.1, 0.0): (0.0028, 0.0496, 324.30, 322.40, 0.0044, 0.0341, 344.30, 342.80),
+    (0.01, 0.01): (0.0028, 0.0082, 324.30, 323.90, 0.0044, 0.0088, 344.40, 343.70),
+    (0.1, 0.1): (0.0028, 0.0809, 324.40, 321.20, 0.0044, 0.0872, 344.60, 340.90),
+}
+"""Table 1 as printed, columns in `COLUMNS` order."""
+
+ERRATA_SWAPS: dict[tuple[str, str, str], dict[tuple[float, float], tuple[float, float]]] = {
+    column: {(0.0, 0.01): (0.01, 0.0), (0.01, 0.0): (0.0, 0.01),
+             (0.0, 0.1): (0.1, 0.0), (0.1, 0.0): (0.0, 0.1)}
+    for column in (("e", "0-60", "CT"), ("u", "0-60", "CT"))}
+"""Errata: in the full-horizon CT columns the thesis prints row a's value in row b."""
+
+UNREPRODUCED: dict[tuple[tuple[float, float], tuple[str, str, str]], str] = {
+    (row, ("u", "0-60", "RC")): (
+        "not reproduced: the thesis' full-horizon RC int|u| rises 344.2 -> 344.3/344.4/344.6 in "
+        "rows (0.1,0), (0.01,0.01), (0.1,0.1) while its own 17-60 s column stays 324.3/324.3/"
+        "324.4, so the extra 0.1-0.4 would all come from 0-17 s; our forward-Euler run (which "
+        "matches the other 25 RC entries) gives 344.24/344.18/344.34 and no variant tried "
+        "reaches them (L = 0.984137 with a fractional delay, semi-implicit Euler, Euler at "
+        "0.1 ms, trapezoidal quadrature, metric on u + f or u - f). Row (0.01,0.01) is "
+        "inconsistent with the thesis' own rows: (0.01,0) and (0,0.01) both print 344.2 and "
+        "0-17 s only carries int|f| = 0.06 of friction for (0.01,0.01)")
+    for row in ((0.1, 0.0), (0.01, 0.01), (0.1, 0.1))}
+"""Entries we could not reproduce, with what was tried."""
+
+FIGURE_ROW = (0.1, 0.1)
+"""The (d0, d1) of Figs. 9-11."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """One Case-1 simulation of len(rows) independent joints (channels), recorded on the grid.
+
+    t: (K,) sample times; q, e, u: (K, n_rows) position, error r - q and input nu at t;
+    integrals: {(quantity, window): (n_rows,) array} of int |e| and int |u|.
+    """
+
+    rows: tuple[tuple[float, float], ...]
+    t: NDArray[np.float64]
+    r: NDArray[np.float64]
+    q: NDArray[np.float64]
+    e: NDArray[np.float64]
+    u: NDArray[np.float64]
+    integrals: dict[tuple[str, str], NDArray[np.float64]]
+
+
+def _coefficients(rows: Sequence[tuple[float, float]]) -> tuple[NDArray[np.float64], ...]:
+    table = np.asarray(rows, dtype=float).reshape(-1, 2)
+    if np.any(table < 0.0):
+        raise ValueError(f"case1: friction coefficients must be non-negative, got {rows!r}")
+    return table[:, 0], table[:, 1]
+
+
+def _row_tuples(d0: NDArray[np.float64], d1: NDArray[np.float64]) -> tuple[tuple[float, float], ...]:
+    return tuple((float(a), float(b)) for a, b in zip(d0, d1))
+
+
+def simulate_sampled(controller: Controller, rows: Sequence[tuple[float, float]] = ROWS,
+                     reference: PeriodicReference | None = None, horizon: float = HORIZON,
+                     sample_time: float = SAMPLE_TIME, ratio: float = CASE1_TRANSMISSION_RATIO,
+                     label: str = "case 1") -> Run:
+    """Forward Euler of eq. 173 at `sample_time`, `controller` stepped once per sample.
+
+    `controller` must have one channel per row (e.g. RepetitiveController(gains, len(rows))).
+    At step k: e_k = r_k - x1_k, u_k = controller.step(...), x1 += Ts x2, x2 += Ts (u + f).
+    """
+    reference = case1_reference() if reference is None else reference
+    d0, d1 = _coefficients(rows)
+    steps = int(round(horizon / sample_time))
+    t = np.arange(steps + 1) * sample_time
+    r, rd, rdd = reference(t)
+    q_log, u_log = np.zeros((steps + 1, d0.size)), np.zeros((steps + 1, d0.size))
+    x1, x2 = np.zeros(d0.size), np.zeros(d0.size)
+    controller.reset()
+    with Progress(steps, label) as progress:
+        for k in range(steps + 1):
+            u = controller.step(r[k], rd[k], rdd[k], x1, x2)
+            q_log[k], u_log[k] = x1, u
+            x1, x2 = x1 + sample_time * x2, x2 + sample_time * (u + friction(x1, x2, d0, d1, ratio))
+            if k % 1000 == 0:
+                progress.advance(1000)
+    e_log = r[:, None] - q_log
+    start = int(round(STEADY_FROM / sample_time))
+    integrals = {}
+    for quantity, log in (("e", e_log), ("u", u_log)):
+        magnitude = np.abs(log[:steps])
+        integrals[(quantity, "17-60")] = sample_time * magnitude[start:].sum(axis=0)
+        integrals[(quantity, "0-60")] = sample_time * magnitude.sum(axis=0)
+    return Run(_row_tuples(d0, d1), t, r, q_log, e_log, u_log, integrals)
+
+
+def simulate_continuous(controller: ComputedTorque, rows: Sequence[tuple[float, float]] = ROWS,
+                        reference: PeriodicReference | None = None, horizon: float = HORIZON,
+                        step: float = SAMPLE_TIME, ratio: float = CASE1_TRANSMISSION_RATIO,
+                        label: str = "case 1") -> Run:
+    """The continuous-time loop of eq. 173 under a static law, by classical RK4 at `step`.
+
+    Integrated in the error coordinates of eqs. 121-123, state (e, e', int|e|, int|u|) per row:
+    with q = r - e, q' = r' - e', u = law(r, r', r'', q, q') and e'' = r'' - u - f(q, q'), so
+    for the CT law and d = 0 the error stays exactly zero (up to rounding) instead of carrying
+    the integrator's error on r. The law is evaluated at every RK stage with the exact
+    reference; the integrals over [17, 60] s are differences of the quadrature states.
+    """
+    reference = case1_reference() if reference is None else reference
+    d0, d1 = _coefficients(rows)
+    steps = int(round(horizon / step))
+    start = int(round(STEADY_FROM / step))
+    r, rd, rdd = reference(np.arange(2 * steps + 1) * (step / 2.0))
+
+    def derivative(index: int, state: NDArray[np.float64]) -> NDArray[np.float64]:
+        e, ed = state[0], state[1]
+        q, qd = r[index] - e, rd[index] - ed
+        u = controller.step(r[index], rd[index], rdd[index], q, qd)
+        return np.stack((ed, rdd[index] - u - friction(q, qd, d0, d1, ratio), np.abs(e),
+                         np.abs(u)))
+
+    state = np.zeros((4, d0.size))
+    log = np.zeros((steps + 1, 4, d0.size))
+    with Progress(steps, label) as progress:
+        for k in range(steps):
+            log[k] = state
+            k1 = derivative(2 * k, state)
+            k2 = derivative(2 * k + 1, state + (step / 2.0) * k1)
+            k3 = derivative(2 * k + 1, state + (step / 2.0) * k2)
+            k4 = derivative(2 * k + 2, state + step * k3)
+            state = state + (step / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            if k % 1000 == 0:
+                progress.advance(1000)
+    log[steps] = state
+    t = np.arange(steps + 1) * step
+    e, ed = log[:, 0], log[:, 1]
+    grid = slice(None, None, 2)
+    q = r[grid, None] - e
+    u = controller.step(r[grid, None], rd[grid, None], rdd[grid, None], q, rd[grid, None] - ed)
+    integrals = {}
+    for quantity, index in (("e", 2), ("u", 3)):
+        integrals[(quantity, "17-60")] = log[steps, index] - log[start, index]
+        integrals[(quantity, "0-60")] = log[steps, index].copy()
+    return Run(_row_tuples(d0, d1), t, r[grid], q, e, u, integrals)
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One cell of Table 1 compared with the thesis."""
+
+    row: tuple[float, float]
+    column: tuple[str, str, str]
+    thesis: float
+    ours: float
+    matches: bool
+    cause: str
+
+    @property
+    def difference(self) -> float:
+        return self.ours - self.thesis
+
+
+def printed(value: float, quantity: str) -> float:
+    """`value` rounded to the resolution of the thesis' printed entries (PRINTED_DECIMALS)."""
+    return round(value, PRINTED_DECIMALS[quantity])
+
+
+def compare(rc: Run, ct: Run) -> list[Entry]:
+    """All 56 entries: thesis vs ours (errata swaps applied, unreproduced entries explained)."""
+    runs = {"RC": rc, "CT": ct}
+    entries = []
+    for i, row in enumerate(ROWS):
+        for j, column in enumerate(COLUMNS):
+            quantity, window, controller = column
+            values = runs[controller].integrals[(quantity, window)]
+            rows_of_run = runs[controller].rows
+            thesis = THESIS_TABLE1[row][j]
+            source = ERRATA_SWAPS.get(column, {}).get(row, row)
+            ours = float(values[rows_of_run.index(source)])
+            matches = printed(ours, quantity) == thesis
+            if source != row:
+                cause = (f"errata: the thesis prints row {source}'s value here; compared with "
+                         f"our row {source}")
+            elif not matches:
+                cause = UNREPRODUCED.get((row, column), "unexplained")
+            else:
+                cause = ""
+            entries.append(Entry(row, column, thesis, ours, matches, cause))
+    return entries
+
+
+def run_repetitive(gains: RepetitiveGains = THESIS_GAINS, delay: float = THESIS_DELAY,
+                   cutoff: float = THESIS_CUTOFF) -> Run:
+    """The RC columns' simulation: forward Euler at 1 ms, all 7 rows at once."""
+    return simulate_sampled(RepetitiveController(gains, len(ROWS), delay, cutoff),
+                            label="RC, Euler 1 ms")
+
+
+def run_computed_torque(continuous: bool = True) -> Run:
+    """The CT columns' simulation (KP = 64, KD = 16): continuous time (RK4) or Euler at 1 ms."""
+    law = ComputedTorque.from_settling_time()
+    if continuous:
+        return simulate_continuous(law, label="CT, continuous (RK4 1 ms)")
+    return simulate_sampled(law, label="CT, Euler 1 ms")
+
+
+def _row_text(row: tuple[float, float]) -> str:
+    return f"{row[0]:g}, {row[1]:g}"
+
+
+def _column_text(column: tuple[str, str, str]) -> str:
+    quantity, window, controller = column
+    return f"int_{window}|{quantity}| {controller}"
+
+
+def _value_text(value: float, quantity: str) -> str:
+    return f"{value:.4f}" if quantity == "e" else f"{value:.2f}"
+
+
+def markdown(entries: list[Entry], runs: dict[str, Run], gains: RepetitiveGains,
+             lmi: tuple[RepetitiveGains, Run] | None = None) -> str:
+    """table1.md: the comparison, the CT integration schemes, and optionally the LMI gains.
+
+    `runs` holds "RC", "CT" (continuous) and "CT Euler".
+    """
+    lines = ["# Case 1, Table 1: thesis vs ours", "",
+             f"RC: KP = {gains.kp:g}, KD = {gains.kd:g}, Krc = {gains.krc:g} (thesis), "
+             f"L = {THESIS_DELAY} s, wc = 20 pi rad/s, forward Euler at 1 ms. CT: KP = 64, "
+             "KD = 16, continuous time (RK4 at 1 ms). Each cell: thesis / ours; `ok` = equal at "
+             "the printed resolution (e: 0.0001, u: 0.1; see wamrc/case1.py), `swap` = equal to "
+             "our value of the row the errata swaps it with, `NO` = differs (cause below).", "",
+             "| d0, d1 | " + " | ".join(_column_text(c) for c in COLUMNS) + " |",
+             "|---|" + "---|" * len(COLUMNS)]
+    by_cell = {(entry.row, entry.column): entry for entry in entries}
+    for row in ROWS:
+        cells = []
+        for column in COLUMNS:
+            entry = by_cell[(row, column)]
+            flag = ("swap" if entry.cause.startswith("errata") else "ok") if entry.matches else "NO"
+            cells.append(f"{_value_text(entry.thesis, column[0])} / "
+                         f"{_value_text(entry.ours, column[0])} {flag}")
+        lines.append(f"| {_row_text(row)} | " + " | ".join(cells) + " |")
+    matched = sum(entry.matches for entry in entries)
+    lines += ["", f"{matched} of {len(entries)} entries match.", ""]
+    for cause in sorted({entry.cause for entry in entries if not entry.matches}):
+        cells = [f"({_row_text(e.row)}) {_column_text(e.column)}" for e in entries
+                 if not e.matches and e.cause == cause]
+        lines.append(f"- {'; '.join(cells)}: {cause}")
+    ct_columns = [c for c in COLUMNS if c[2] == "CT"]
+    lines += ["", "## CT: forward Euler at 1 ms vs continuous time", "",
+              "| d0, d1 | " + " | ".join(f"{_column_text(c)} {scheme}" for c in ct_columns
+                                         for scheme in ("Euler", "cont.")) + " |",
+              "|---|" + "---|" * 2 * len(ct_columns)]
+    for i, row in enumerate(ROWS):
+        cells = [_value_text(runs[name].integrals[c[:2]][i], c[0]) for c in ct_columns
+                 for name in ("CT Euler", "CT")]
+        lines.append(f"| {_row_text(row)} | " + " | ".join(cells) + " |")
+    lines += ["", "Forward Euler at 1 ms does not reproduce the CT columns (it carries a steady "
+              "error, 0.0319 instead of 0.0000 at d = 0); the continuous-time run reproduces "
+              "all of them. The RC columns are reproduced by forward Euler at 1 ms."]
+    if lmi is not None:
+        lmi_gains, lmi_run = lmi
+        rc_columns = [c for c in COLUMNS if c[2] == "RC"]
+        lines += ["", "## RC: the thesis' gains vs the LMI gains", "",
+                  f"LMI gains (wamrc.design): KP = {lmi_gains.kp:.6g}, KD = {lmi_gains.kd:.6g}, "
+                  f"Krc = {lmi_gains.krc:.6g}; same L, wc and forward Euler at 1 ms. CT as "
+                  "above for reference.", "",
+                  "| d0, d1 | " + " | ".join(f"{_column_text(c)} {name}" for c in rc_columns
+                                             for name in ("thesis", "LMI")) + " |",
+                  "|---|" + "---|" * 2 * len(rc_columns)]
+        for i, row in enumerate(ROWS):
+            cells = [_value_text(run.integrals[c[:2]][i], c[0]) for c in rc_columns
+                     for run in (runs["RC"], lmi_run)]
+            lines.append(f"| {_row_text(row)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_csv(path: Path, entries: list[Entry]) -> None:
+    """table1.csv: one line per entry (thesis, ours, difference, match, cause)."""
+    with open(path, "w", newline="") as stream:
+        writer = csv.writer(stream, lineterminator="\n")
+        writer.writerow(["d0", "d1", "quantity", "window", "controller", "thesis", "ours",
+                         "difference", "printed_decimals", "matches", "cause"])
+        for entry in entries:
+            quantity, window, controller = entry.column
+            writer.writerow([f"{entry.row[0]:g}", f"{entry.row[1]:g}", quantity, window,
+                             controller, f"{entry.thesis:g}", f"{entry.ours:.10g}",
+                             f"{entry.difference:.3g}", PRINTED_DECIMALS[quantity],
+                             "yes" if entry.matches else "no", entry.cause])
+
+
+def figure6(path: Path) -> Path:
+    """Fig. 6: Bode plot of the ideal, filtered and delay-corrected H_rc (L_Ref = 1 s, wc = 8 pi)."""
+    period, cutoff = 1.0, 8.0 * math.pi
+    hertz = np.linspace(0.05, 5.0, 4000)
+    omega = 2.0 * math.pi * hertz
+    responses = {
+        "ideal $H^*_{rc}$ (eq. 136), L = 1 s": frequency_response(omega, period),
+        "filtered $H^F_{rc}$ (eq. 137), L = 1 s": frequency_response(omega, period, cutoff),
+        f"corrected $H^C_{{rc}}$ (eq. 139), L = {corrected_delay(period, cutoff):.4f} s":
+            frequency_response(omega, corrected_delay(period, cutoff), cutoff)}
+    figure, axes = new_figure(rows=2, title="Fig. 6: repetitive element, $L_{Ref}$ = 1 s, "
+                                            "$\\omega_c$ = 8$\\pi$ rad/s")
+    styles = ("-", "--", "-")
+    colors = ("0.55", "tab:orange", "tab:blue")
+    for (label, response), style, color in zip(responses.items(), styles, colors):
+        axes[0].plot(hertz, 20.0 * np.log10(np.abs(response)), style, color=color, label=label)
+        axes[1].plot(hertz, np.degrees(np.angle(response)), style, color=color, label=label)
+    for ax in axes:
+        for k in range(1, 6):
+            ax.axvline(k, color="black", linewidth=0.6, alpha=0.4)
+    axes[0].set_ylim(-10.0, 45.0)
+    label_axes(axes[0], "", "magnitude [dB]", "magnitude (vertical lines: harmonics k / L_Ref)")
+    label_axes(axes[1], "frequency [Hz]", "phase [deg]", "phase", legend=False)
+    return save_figure(figure, path)
+
+
+def _time_figure(path: Path, title: str, ylabel: str, t: NDArray[np.float64],
+                 curves: list[tuple[str, NDArray[np.float64], str]],
+                 zoom: tuple[float, float] = (57.0, 60.0)) -> Path:
+    figure, axes = new_figure(rows=2, title=title, sharex=False)
+    window = (t >= zoom[0]) & (t <= zoom[1])
+    for label, values, color in curves:
+        style = "--" if label == "reference" else "-"
+        axes[0].plot(t, values, style, color=color, label=label, linewidth=1.0)
+        axes[1].plot(t[window], values[window], style, color=color, label=label, linewidth=1.2)
+    label_axes(axes[0], "time t [s]", ylabel, "0-60 s")
+    label_axes(axes[1], "time t [s]", ylabel, f"zoom {zoom[0]:g}-{zoom[1]:g} s (steady state)")
+    return save_figure(figure, path)
+
+
+def figures(out: Path, rc: Run, ct: Run, row: tuple[float, float] = FIGURE_ROW) -> list[Path]:
+    """Figs. 6, 9, 10, 11 as PNG in `out` (Figs. 9-11 for the Table 1 row `row`)."""
+    i, j = rc.rows.index(row), ct.rows.index(row)
+    case = f"$d_0$ = {row[0]:g}, $d_1$ = {row[1]:g} 1/s"
+    return [
+        figure6(out / "fig6_repetitive_bode.png"),
+        _time_figure(out / "fig9_position.png", f"Fig. 9: Case 1, position and reference, {case}",
+                     "position q [rad]", rc.t, [("reference", rc.r, COLORS["reference"]),
+                                                ("RC", rc.q[:, i], COLORS["RC"]),
+                                                ("CT", ct.q[:, j], COLORS["CT"])]),
+        _time_figure(out / "fig10_error.png", f"Fig. 10: Case 1, tracking error e = r - q, {case}",
+                     "error e [rad]", rc.t, [("RC", rc.e[:, i], COLORS["RC"]),
+                                             ("CT", ct.e[:, j], COLORS["CT"])]),
+        _time_figure(out / "fig11_control.png", f"Fig. 11: Case 1, control signal, {case}",
+                     "input u = $\\nu$ [rad/s$^2$]", rc.t, [("RC", rc.u[:, i], COLORS["RC"]),
+                                                           ("CT", ct.u[:, j], COLORS["CT"])]),
+    ]
+
+
+def _lmi_gains() -> RepetitiveGains:
+    from wamrc import design
+    return design.lmi_gains()
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--gains", choices=("thesis", "lmi"), default="thesis",
+                        help="thesis: reproduce Table 1 with the printed gains; lmi: also run RC "
+                             "with the LMI design's gains, side by side (and in Figs. 9-11)")
+    parser.add_argument("--out", type=Path, default=Path("results/case1"),
+                        help="output folder (default results/case1/)")
+
+
+def main(args: argparse.Namespace) -> int:
+    lmi_gains = _lmi_gains() if args.gains == "lmi" else None
+    runs = {"RC": run_repetitive(), "CT": run_computed_torque(),
+            "CT Euler": run_computed_torque(continuous=False)}
+    entries = compare(runs["RC"], runs["CT"])
+    lmi = None if lmi_gains is None else (lmi_gains, run_repetitive(lmi_gains))
+    args.out.mkdir(parents=True, exist_ok=True)
+    text = markdown(entries, runs, THESIS_GAINS, lmi)
+    (args.out / "table1.md").write_text(text)
+    write_csv(args.out / "table1.csv", entries)
+    print(text)
+    for path in figures(args.out, runs["RC"] if lmi is None else lmi[1], runs["CT"]):
+        print(f"wrote {path}")
+    print(f"wrote {args.out / 'table1.md'}\nwrote {args.out / 'table1.csv'}")
+    return 0

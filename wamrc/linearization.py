@@ -1,0 +1,96 @@
+"""Feedback linearisation of the arm through the compiled generated C (thesis eq. 27):
+
+    tau_c = M^(q) nu + V^(q, qd) + G^(q)
+
+evaluated as ONE call of the generated inverse dynamics with qdd = nu (tau = M qdd + V + G by
+construction of gen.model), in the run-time-parameter variant (generated/NAME_params), so a
+description of the arm is just its parameter vector p (10 standard parameters per link,
+Robot.standard_parameters() order) and nothing is regenerated.
+
+Descriptions of section 5.5.1: D0 is the robot file itself; D1, D2, D3 change "the values of
+the centres of mass and of the moments and products of inertia" by +10 %, +20 %, +30 %. The
+thesis' descriptions were URDFs, whose <inertial> holds the COM and the inertia tensor ABOUT
+THE COM, so that is what is scaled here: com -> (1 + s) com and every entry of the COM tensor
+-> (1 + s) I_C (moments and products alike), mass unchanged. The perturbed link then goes
+through the same about-origin conversion as the nominal one (Link.standard_parameters).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from gen.robot import Robot
+from wamrc.compiled import GENERATED_DIR, CompiledDynamics
+
+DESCRIPTIONS = {"D0": 0.0, "D1": 0.10, "D2": 0.20, "D3": 0.30}
+"""Relative change of centres of mass and inertia tensors of each description (section 5.5.1)."""
+
+
+def perturbed_robot(robot: Robot, scale: float) -> Robot:
+    """The robot with every link's COM and COM inertia tensor multiplied by (1 + scale)."""
+    factor = 1.0 + scale
+    links = tuple(
+        dataclasses.replace(link, com=tuple(factor * c for c in link.com),
+                            inertia=tuple(factor * i for i in link.inertia))
+        for link in robot.links
+    )
+    return dataclasses.replace(robot, links=links)
+
+
+def description_parameters(robot: Robot, description: str) -> np.ndarray:
+    """The run-time parameter vector p of description D0..D3 of `robot`."""
+    if description not in DESCRIPTIONS:
+        raise ValueError(f"description: unknown value {description!r} (expected one of {list(DESCRIPTIONS)})")
+    return np.array(perturbed_robot(robot, DESCRIPTIONS[description]).standard_parameters(), dtype=float)
+
+
+def load_dynamics(robot: Robot, folder: str | Path | None = None) -> CompiledDynamics:
+    """The compiled run-time-parameter dynamics of `robot` (default generated/NAME_params),
+    refusing code generated from a different robot file (manifest hash)."""
+    folder = Path(folder) if folder is not None else GENERATED_DIR / f"{robot.name}_params"
+    manifest_path = folder / "manifest.json"
+    if not manifest_path.is_file():
+        raise FileNotFoundError(f"{manifest_path}: missing; generate it with "
+                                f"`python -m gen {robot.name} --runtime-parameters`")
+    manifest = json.loads(manifest_path.read_text())
+    if not manifest.get("runtime_parameters"):
+        raise ValueError(f"{manifest_path}: runtime_parameters: false, but the linearisation needs "
+                         "the run-time-parameter variant (python -m gen NAME --runtime-parameters)")
+    if manifest["robot"]["sha256"] != robot.sha256:
+        raise ValueError(f"{manifest_path}: robot.sha256: generated from a different version of "
+                         f"{robot.source} (regenerate with `python -m gen {robot.name} --runtime-parameters`)")
+    return CompiledDynamics.load(folder)
+
+
+class FeedbackLinearization:
+    """tau_c(q, qd, nu) = M^(q) nu + V^(q, qd) + G^(q) with description parameters p (eq. 27).
+
+    The C call is bound once to fixed arrays; `torque` copies its inputs in, calls, and returns
+    the (reused) output array: copy it if you keep it past the next call."""
+
+    def __init__(self, dynamics: CompiledDynamics, parameters: np.ndarray):
+        if not dynamics.runtime_parameters:
+            raise ValueError(f"{dynamics.name}: the linearisation needs the run-time-parameter variant")
+        n = dynamics.ndof
+        self.dynamics = dynamics
+        self.parameters = np.array(parameters, dtype=float)
+        if self.parameters.shape != (dynamics.nparams,):
+            raise ValueError(f"parameters: need {dynamics.nparams} values (10 per link), got shape {self.parameters.shape}")
+        self._q, self._qd, self._nu, self._tau = (np.zeros(n) for _ in range(4))
+        self._call = dynamics.bind("inverse_dynamics", q=self._q, qd=self._qd, qdd=self._nu,
+                                   tau=self._tau, p=self.parameters)
+
+    @property
+    def ndof(self) -> int:
+        return self.dynamics.ndof
+
+    def torque(self, q: np.ndarray, qd: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        self._q[:] = q
+        self._qd[:] = qd
+        self._nu[:] = nu
+        self._call()
+        return self._tau
