@@ -22,6 +22,7 @@ def parser() -> argparse.ArgumentParser:
     result = argparse.ArgumentParser(
         prog="python -m gen",
         description="Generate C and CasADi dynamics (M, V, G, inverse dynamics) from a DH robot file.",
+        epilog="exit status: 0 written or up to date; 1 --check found differences; 2 bad robot file or arguments",
     )
     result.add_argument("robot", metavar="NAME|FILE", help="a shipped robot (gen/robots/NAME.toml) or a robot file path")
     result.add_argument(
@@ -53,8 +54,9 @@ def main(argv: list[str] | None = None) -> int:
         for line in problems:
             print(line, file=sys.stderr)
         if problems:
-            print(f"{args.out / model.name} is out of date: run python -m gen {args.robot}"
-                  + (" --runtime-parameters" if args.runtime_parameters else ""), file=sys.stderr)
+            command = ["python -m gen", args.robot] + (["--out", str(args.out)] if args.out != GENERATED_DIR else [])
+            command += ["--runtime-parameters"] if args.runtime_parameters else []
+            print(f"{args.out / model.name} is out of date: run {' '.join(command)}", file=sys.stderr)
             return 1
         print(f"{args.out / model.name} is up to date")
         return 0

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from gen.emit import write_generated
-from gen.model import build_model
+from gen.model import SymbolicModel, build_model
 from gen.opcount import count_operations
 from gen.robot import Robot, load
 
@@ -98,13 +98,14 @@ def write_states(path: Path, ndof: int, count: int, seed: int) -> None:
     path.write_bytes(struct.pack("<ii", count, ndof) + values.astype("<f8").tobytes())
 
 
-def build_harness(robot: Robot, build_dir: Path, pin_object: Path | None, states: int) -> Harness:
-    """Generate robot's C with gen.emit, and link it with the harness (and Pinocchio)."""
+def build_harness(model: SymbolicModel, build_dir: Path, pin_object: Path | None, states: int) -> Harness:
+    """Generate the model's C with gen.emit, and link it with the harness (and Pinocchio)."""
+    robot = model.robot
     folder = build_dir / robot.name
     shutil.rmtree(folder, ignore_errors=True)
     generated = folder / "generated"
     generated.mkdir(parents=True)
-    write_generated(build_model(robot), generated)
+    write_generated(model, generated)
     model_text, source = folder / "pinocchio_model.txt", "none"
     if pin_object is not None:
         from gen.bench_models import pinocchio_model
@@ -174,9 +175,10 @@ def run_time_table(args) -> None:
     rows = []
     with tempfile.TemporaryDirectory(prefix="gen-bench-") as scratch:
         for name in args.robots:
-            robot = load(name)
-            harness = build_harness(robot, build_dir, pin_object, args.states)
-            counts = {q: count_operations(f) for q, f in build_model(robot).functions.items()}
+            model = build_model(load(name))
+            robot = model.robot
+            harness = build_harness(model, build_dir, pin_object, args.states)
+            counts = {q: count_operations(f) for q, f in model.functions.items()}
             if pin_object is not None:
                 agreement = check_agreement(harness)
                 print(f"{robot.name}: Pinocchio model from {harness.model_source}; max relative difference "
@@ -191,6 +193,7 @@ def run_time_table(args) -> None:
                     side: instructions_per_call(harness, side, quantity, args.valgrind_calls, Path(scratch))
                     for side in sides}
                 rows.append((robot.name, quantity, counts[quantity], best, instructions))
+    nan = float("nan")
     print()
     print(f"{'robot':7} {'function':17} {'mul/add':>9} {'ours ns':>8} {'Pin. ns':>8} {'ratio':>6} "
           f"{'ours instr':>10} {'Pin. instr':>10}")
@@ -200,7 +203,7 @@ def run_time_table(args) -> None:
         flag = "" if not pin_ns or best["ours"] / pin_ns <= TARGET_RATIO else "  (> 0.5)"
         print(f"{robot_name:7} {quantity:17} {counts['mul']:>4}/{counts['add']:<4} {best['ours']:8.1f} "
               f"{(f'{pin_ns:8.1f}' if pin_ns else '       -')} {ratio} "
-              f"{instructions.get('ours', float('nan')):10.0f} {instructions.get('pinocchio', float('nan')):10.0f}{flag}")
+              f"{instructions.get('ours', nan):10.0f} {instructions.get('pinocchio', nan):10.0f}{flag}")
     print(f"\nwall: best of {args.repeats} runs of {args.calls} calls over {args.states} random states; "
           f"instructions: callgrind, {args.valgrind_calls} calls; ratio = ours / Pinocchio (target <= {TARGET_RATIO})")
 
@@ -211,7 +214,8 @@ def run_generation_table(args) -> None:
     with tempfile.TemporaryDirectory(prefix="gen-bench-generation-") as scratch:
         folder = Path(scratch)
         seconds = generation_time("wam7", folder)
-        print(f"\npython -m gen wam7 (cold, fresh interpreter): {seconds:.2f} s (target <= {GENERATION_TARGETS['wam7']:.0f} s)")
+        print(f"\npython -m gen wam7 (cold, fresh interpreter): {seconds:.2f} s "
+              f"(target <= {GENERATION_TARGETS['wam7']:.0f} s)")
         print(f"\n{'N':>3} {'generation s':>12}   (synthetic standard-DH revolute chain, python -m gen FILE)")
         for ndof in range(3, args.max_ndof + 1):
             path = folder / f"chain{ndof}.toml"
@@ -222,7 +226,11 @@ def run_generation_table(args) -> None:
 
 
 def parser() -> argparse.ArgumentParser:
-    result = argparse.ArgumentParser(prog="python -m gen.bench", description=__doc__.splitlines()[0])
+    result = argparse.ArgumentParser(
+        prog="python -m gen.bench",
+        description="Time the generated C against Pinocchio's C++ (wall ns/call, callgrind instructions/call) "
+                    "and time the generator (python -m gen) on wam7 and synthetic 3..12-DOF chains.",
+    )
     result.add_argument("--robots", nargs="+", default=["wam7", "panda", "ur5"], metavar="NAME|FILE")
     result.add_argument("--calls", type=int, default=1_000_000, help="calls per wall-time run (default %(default)s)")
     result.add_argument("--repeats", type=int, default=3, help="wall-time runs, best taken (default %(default)s)")

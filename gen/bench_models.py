@@ -38,8 +38,18 @@ def pinocchio_model(robot: Robot) -> tuple[pin.Model, str]:
     return model_from_robot(robot), f"robot file {robot.source.name}"
 
 
+# The UR URDFs write pi/2 and pi to 12 digits (1.57079632679 is 4.9e-12 short of pi/2), which
+# alone moves the UR5's torques by ~1e-11 relative; the vendor means the exact angles.
+ROUNDED_ANGLES = {"1.57079632679": repr(math.pi / 2), "-1.57079632679": repr(-math.pi / 2),
+                  "3.14159265359": repr(math.pi), "-3.14159265359": repr(-math.pi)}
+
+
 def _urdf_without(path: Path, removed: tuple[str, ...]) -> str:
+    """The URDF text without the `removed` links (and their joints), angles made exact."""
     root = ElementTree.parse(path).getroot()
+    for origin in root.iter("origin"):
+        if origin.get("rpy"):
+            origin.set("rpy", " ".join(ROUNDED_ANGLES.get(v, v) for v in origin.get("rpy").split()))
     for element in list(root):
         if element.tag == "link" and element.get("name") in removed:
             root.remove(element)

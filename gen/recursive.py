@@ -27,8 +27,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Sequence
 
-import casadi as ca
-
 from gen.geometry import exact_cos_sin, joint_cos_sin
 from gen.robot import PARAMETERS_PER_LINK, Robot
 from gen.symbolic import CASADI
@@ -42,10 +40,6 @@ ZERO: Vec = (0.0, 0.0, 0.0)
 
 def add(u: Vec, v: Vec) -> Vec:
     return (u[0] + v[0], u[1] + v[1], u[2] + v[2])
-
-
-def sub(u: Vec, v: Vec) -> Vec:
-    return (u[0] - v[0], u[1] - v[1], u[2] - v[2])
 
 
 def scale(k: Scalar, v: Vec) -> Vec:
@@ -284,13 +278,15 @@ def inverse_dynamics(states: Sequence[JointState], bodies: Sequence[Inertia], qd
 
 
 def mass_matrix(states: Sequence[JointState], bodies: Sequence[Inertia]) -> list[list[Scalar]]:
-    """Composite-rigid-body algorithm with composite inertias in link frames."""
+    """Composite-rigid-body algorithm, composite inertias kept in link frames: column j is the
+    spatial force the composite body j needs for a unit qdd_j, carried down to the base."""
     n = len(states)
     composite: list[Inertia] = list(bodies)
     for j in reversed(range(1, n)):
+        # composite j seen from frame j-1: rotate by Rx(alpha) Rz(theta), move the origin to p_j
         state = states[j]
-        moved = composite[j].rotated_z(state.c, state.s, state.s * state.s, state.c * state.s).rotated(state.alpha_rotation()).translated(state.p)
-        composite[j - 1] = composite[j - 1] + moved
+        turned = composite[j].rotated_z(state.c, state.s, state.s * state.s, state.c * state.s)
+        composite[j - 1] = composite[j - 1] + turned.rotated(state.alpha_rotation()).translated(state.p)
     m: list[list[Scalar]] = [[0.0] * n for _ in range(n)]
     for j in range(n):
         body = composite[j]
@@ -324,7 +320,7 @@ def gravity_torques(states: Sequence[JointState], bodies: Sequence[Inertia], gra
             h = add(child.to_parent(h), scale(mass, child.p))
         mass, h = bodies[j].m + mass, add(bodies[j].h, h)
         g = g_frames[j]
-        out[j] = -(h[0] * g[1] - h[1] * g[0]) if states[j].joint.revolute else -(mass * g[2])
+        out[j] = h[1] * g[0] - h[0] * g[1] if states[j].joint.revolute else -(mass * g[2])
     return out
 
 

@@ -3,6 +3,7 @@ robot files (one-line `error: file: field: reason`, exit 2, nothing written, no 
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -52,8 +53,9 @@ BAD_FILES = [
 ]
 
 
-def run_gen(*args: str | Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "gen", *map(str, args)], capture_output=True, text=True)
+def run_gen(*args: str | Path, hash_seed: str = "random") -> subprocess.CompletedProcess:
+    environment = dict(os.environ, PYTHONHASHSEED=hash_seed)
+    return subprocess.run([sys.executable, "-m", "gen", *map(str, args)], capture_output=True, text=True, env=environment)
 
 
 def test_usage():
@@ -94,8 +96,9 @@ def test_check_fails_when_the_folder_is_missing(tmp_path):
 
 @pytest.mark.parametrize("flags", [(), ("--runtime-parameters",)], ids=["numeric", "runtime-parameters"])
 def test_two_processes_write_identical_bytes(flags, tmp_path):
-    for out in ("first", "second"):
-        assert run_gen("wam7", "--out", tmp_path / out, *flags).returncode == 0
+    """Also across string-hash seeds: nothing may depend on set or dict-of-str iteration order."""
+    for out, seed in (("first", "1"), ("second", "2")):
+        assert run_gen("wam7", "--out", tmp_path / out, *flags, hash_seed=seed).returncode == 0
     name = "wam7_params" if flags else "wam7"
     first, second = tmp_path / "first" / name, tmp_path / "second" / name
     assert sorted(p.name for p in first.iterdir()) == sorted(file_names(name))

@@ -7,6 +7,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import json
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -23,9 +24,11 @@ from gen.emit.instructions import UnsupportedOperation, c_literal, translate
 from gen.model import QUANTITIES, build_model
 from gen.opcount import count_operations
 from gen.robot import load
-from wamrc.compiled import STRICT_FLAGS, CompiledDynamics
+from gen.__main__ import GENERATED_DIR
+from wamrc.compiled import STRICT_FLAGS, CompiledDynamics, CompileError
 
 ROBOTS = ("planar1", "planar2", "wam7", "panda", "ur5")
+TEST_ROBOTS = tuple(Path(__file__).parent / "robots" / f"prismatic_{c}.toml" for c in ("standard", "modified"))
 INPUTS = {"mass_matrix": ("q",), "coriolis": ("q", "qd"), "gravity": ("q",), "inverse_dynamics": ("q", "qd", "qdd")}
 OUTPUTS = {"mass_matrix": "M", "coriolis": "V", "gravity": "G", "inverse_dynamics": "tau"}
 STATES = 20
@@ -43,9 +46,13 @@ def build_dir(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def generated(out_dir):
-    """name -> generated folder, for every shipped robot and wam7's run-time-parameter variant."""
-    folders = {name: emit(build_model(load(name)), out_dir) for name in ROBOTS}
-    folders["wam7_params"] = emit(build_model(load("wam7"), runtime_parameters=True), out_dir)
+    """name -> generated folder: every shipped robot, the prismatic test robots, and the
+    run-time-parameter variants of wam7 and prismatic_modified."""
+    folders = {}
+    for robot in map(load, ROBOTS + TEST_ROBOTS):
+        folders[robot.name] = emit(build_model(robot), out_dir)
+    for robot in map(load, ("wam7", TEST_ROBOTS[1])):
+        folders[f"{robot.name}_params"] = emit(build_model(robot, runtime_parameters=True), out_dir)
     return folders
 
 
@@ -72,11 +79,12 @@ def casadi_value(function: ca.Function, **values) -> np.ndarray:
     return value if output == "M" else value.reshape(-1)
 
 
-@pytest.mark.parametrize("name", ROBOTS)
+@pytest.mark.parametrize("name", ROBOTS + ("prismatic_standard", "prismatic_modified"))
 def test_compiled_c_equals_saved_casadi_functions(name, generated, build_dir):
     folder = generated[name]
     dynamics = CompiledDynamics.load(folder, build_dir=build_dir)
-    assert (dynamics.ndof, dynamics.runtime_parameters) == (load(name).ndof, False)
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert (dynamics.ndof, dynamics.runtime_parameters) == (manifest["ndof"], False)
     functions = {quantity: load_casadi(folder, quantity) for quantity in QUANTITIES}
     for state in random_states(dynamics.ndof, seed=1):
         for quantity, function in functions.items():
@@ -84,15 +92,17 @@ def test_compiled_c_equals_saved_casadi_functions(name, generated, build_dir):
             assert_relative(actual, casadi_value(function, **state))
 
 
-def test_runtime_parameter_c_equals_its_casadi_functions_and_the_numeric_model(generated, build_dir):
-    folder = generated["wam7_params"]
+@pytest.mark.parametrize("robot_file", ["wam7", TEST_ROBOTS[1]], ids=["wam7", "prismatic_modified"])
+def test_runtime_parameter_c_equals_its_casadi_functions_and_the_numeric_model(robot_file, generated, build_dir):
+    robot = load(robot_file)
+    folder = generated[f"{robot.name}_params"]
     dynamics = CompiledDynamics.load(folder, build_dir=build_dir)
-    numeric = CompiledDynamics.load(generated["wam7"], build_dir=build_dir)
-    assert (dynamics.ndof, dynamics.runtime_parameters, dynamics.nparams) == (7, True, 70)
+    numeric = CompiledDynamics.load(generated[robot.name], build_dir=build_dir)
+    assert (dynamics.ndof, dynamics.runtime_parameters, dynamics.nparams) == (robot.ndof, True, 10 * robot.ndof)
     functions = {quantity: load_casadi(folder, quantity) for quantity in QUANTITIES}
-    nominal = np.array(load("wam7").standard_parameters())
+    nominal = np.array(robot.standard_parameters())
     rng = np.random.default_rng(2)
-    for state in random_states(7, seed=3):
+    for state in random_states(robot.ndof, seed=3):
         perturbed = nominal * rng.uniform(0.8, 1.2, nominal.size)
         for quantity, function in functions.items():
             inputs = [state[n] for n in INPUTS[quantity]]
@@ -130,6 +140,8 @@ def test_bound_calls_write_into_preallocated_arrays(generated, build_dir):
         dynamics.bind("gravity", q=q.astype(np.float32), G=tau)
     with pytest.raises(TypeError, match="p is not accepted"):
         dynamics.gravity(q, np.zeros(70))
+    with pytest.raises(ValueError, match=r"q must hold 7 doubles, got shape \(\)"):
+        dynamics.gravity(0.5)
 
 
 def test_the_library_is_cached_by_content(generated, tmp_path):
@@ -332,3 +344,19 @@ def test_operations_without_a_c_translation_are_refused():
     x = ca.SX.sym("x")
     with pytest.raises(UnsupportedOperation, match="'floor'"):
         translate(ca.Function("f", [x], [ca.floor(x)], ["x"], ["y"]))
+
+
+def test_a_source_the_strict_flags_reject_raises_compile_error(generated, tmp_path):
+    folder = tmp_path / "planar1"
+    shutil.copytree(generated["planar1"], folder)
+    with (folder / "planar1_dynamics.c").open("a") as source:
+        source.write("int planar1_unused(int x) { int y; return x; }\n")
+    with pytest.raises(CompileError, match="unused variable"):
+        CompiledDynamics.load(folder, build_dir=tmp_path / "build")
+    assert list((tmp_path / "build").iterdir()) == []
+
+
+@pytest.mark.parametrize("name, runtime_parameters", [(name, False) for name in ROBOTS] + [("wam7", True)])
+def test_the_committed_generated_folders_are_up_to_date(name, runtime_parameters):
+    """generated/ must be regenerated (python -m gen NAME) whenever the generator changes."""
+    assert check(build_model(load(name), runtime_parameters=runtime_parameters), GENERATED_DIR) == []

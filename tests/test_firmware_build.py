@@ -54,3 +54,18 @@ def test_cmake_builds_the_static_library_and_the_program(wam7, tmp_path):
     run(["cmake", "--build", build], cwd=tmp_path)
     assert (build / "libwam7_dynamics.a").is_file()
     assert_prints_torques(build / "main", wam7)
+
+
+def test_the_header_links_from_cplusplus(wam7, tmp_path):
+    """The extern "C" guards: a C++ program links against the C object by the C names."""
+    program = tmp_path / "main.cpp"
+    program.write_text(
+        '#include <cstdio>\n#include "wam7_dynamics.h"\n'
+        "int main() {\n    double q[WAM7_NDOF], qd[WAM7_NDOF], qdd[WAM7_NDOF], tau[WAM7_NDOF];\n"
+        "    for (int i = 0; i < WAM7_NDOF; ++i) { q[i] = 0.1 * (i + 1); qd[i] = 0.2 - 0.05 * i; qdd[i] = 0.3 - 0.1 * i; }\n"
+        '    wam7_inverse_dynamics(q, qd, qdd, tau);\n    for (double t : tau) std::printf("%.17g\\n", t);\n}\n'
+    )
+    strict = ["-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", f"-I{wam7}"]
+    run(["cc", "-std=c99", *strict, "-c", "-o", tmp_path / "dynamics.o", wam7 / "wam7_dynamics.c"], cwd=tmp_path)
+    run(["c++", "-std=c++11", *strict, "-o", tmp_path / "main", program, tmp_path / "dynamics.o", "-lm"], cwd=tmp_path)
+    assert_prints_torques(tmp_path / "main", wam7)

@@ -6,6 +6,9 @@ frames -> body poses, COM tensor -> fullinertia) and compared at STATES seeded r
     mj_fullM                       == M(q)          (gen.model.build_model, and the compiled C)
     qfrc_bias (= C(q, qd) qd + G)  == V(q, qd) + G(q)
 
+The compiled C is emitted fresh (gen.emit) into a temporary folder and built by
+wamrc.compiled, both variants: constants baked in, and run-time parameters p = D0.
+
 with the relative error ||mujoco - ours||_max / ||ours||_max <= RELATIVE. MuJoCo derives its
 dynamics with its own recursive algorithms from its own body tree, so agreement proves the
 MJCF (frames, inertia signs, gravity) and the generated code describe the same arm.
@@ -19,8 +22,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from gen.emit import emit
 from gen.model import build_model
 from gen.robot import load
+from wamrc.compiled import CompiledDynamics
 from wamrc.plant import Plant, PlantOptions, mjcf
 
 RELATIVE = 1e-9
@@ -43,6 +48,24 @@ def random_states(robot, seed: int):
 
 def relative_error(ours: np.ndarray, reference: np.ndarray) -> float:
     return float(np.abs(ours - reference).max() / np.abs(reference).max())
+
+
+@pytest.mark.parametrize("name", ["wam7", "panda"])
+@pytest.mark.parametrize("runtime_parameters", [False, True])
+def test_mujoco_dynamics_equal_compiled_c(name, runtime_parameters, tmp_path):
+    robot = load(ROBOTS[name])
+    folder = emit(build_model(robot, runtime_parameters), tmp_path)
+    dynamics = CompiledDynamics.load(folder, build_dir=tmp_path / "build")
+    p = np.array(robot.standard_parameters()) if runtime_parameters else None
+    plant = Plant(robot)
+    worst_m = worst_bias = 0.0
+    for q, qd in zip(*random_states(robot, seed=7)):
+        m_ours = dynamics.mass_matrix(q, p)
+        bias_ours = dynamics.coriolis(q, qd, p) + dynamics.gravity(q, p)
+        worst_m = max(worst_m, relative_error(plant.mass_matrix(q), m_ours))
+        worst_bias = max(worst_bias, relative_error(plant.bias(q, qd), bias_ours))
+    assert worst_m <= RELATIVE, f"{name}: M differs by {worst_m:.2e} (relative)"
+    assert worst_bias <= RELATIVE, f"{name}: V + G differs by {worst_bias:.2e} (relative)"
 
 
 @pytest.mark.parametrize("name", ROBOTS)
@@ -104,7 +127,6 @@ def test_friction_enters_the_equations_of_motion():
     plant.set_friction(0.1, 0.1)
     q, qd = random_states(robot, seed=2)
     tau = np.linspace(-3.0, 3.0, robot.ndof)
-    plant.data.qfrc_applied[:] = tau
     plant.reset(q[0], qd[0])
     plant.data.qfrc_applied[:] = tau
     mujoco.mj_forward(plant.model, plant.data)
@@ -119,6 +141,14 @@ def test_friction_without_transmission_is_a_clear_error():
     plant.set_friction(0.1, 0.0)
     with pytest.raises(ValueError, match=r"link\[1\]\.transmission: missing"):
         plant.set_friction(0.1, 0.1)
+
+
+def test_visual_geoms_carry_no_mass():
+    robot = load("wam7")
+    q = random_states(robot, seed=3)[0][0]
+    with_geoms, without = Plant(robot, PlantOptions(visual=True)), Plant(robot, PlantOptions(visual=False))
+    assert with_geoms.model.ngeom > 0 and without.model.ngeom == 0
+    np.testing.assert_array_equal(with_geoms.mass_matrix(q), without.mass_matrix(q))
 
 
 def test_mjcf_is_deterministic():

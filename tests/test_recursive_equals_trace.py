@@ -100,5 +100,6 @@ def test_tau_is_m_qdd_plus_v_plus_g():
     f = build_model(robot).functions
     rng = np.random.default_rng(7)
     q, qd, qdd = (rng.uniform(-2, 2, robot.ndof) for _ in range(3))
-    expected = np.array(f["mass_matrix"](q)) @ qdd + np.array(f["coriolis"](q, qd)).ravel() + np.array(f["gravity"](q)).ravel()
+    m, v, g = np.array(f["mass_matrix"](q)), np.array(f["coriolis"](q, qd)), np.array(f["gravity"](q))
+    expected = m @ qdd + v.ravel() + g.ravel()
     assert_close(np.array(f["inverse_dynamics"](q, qd, qdd)).ravel(), expected, "tau")

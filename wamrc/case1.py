@@ -12,19 +12,23 @@ Two ways of simulating:
   controller updated every 1 ms and u held between updates. Integrals are left Riemann sums
   Ts sum_k |.|_k (exact for the held u).
 - `simulate_continuous`: the continuous-time loop for a static law (CT), integrated with
-  classical fourth-order Runge-Kutta at 1 ms, the integrals of |e| and |u| carried as two
-  extra states. Its error against scipy's DOP853 at rtol 1e-11 is below 1e-6 in every entry
-  (tests/test_case1.py, slow), far under the printed digits.
+  classical fourth-order Runge-Kutta at 1 ms in error coordinates, the integrals of |e| and
+  |u| carried as two extra states. Halving the step changes no entry by more than 1e-6 (e)
+  or 1e-3 (u), a hundredth of the printed resolution (tests/test_case1.py, slow); scipy's
+  DOP853 at rtol 1e-10 agrees to the same level.
 
-Which reproduces Table 1 (`table1`, asserted entry by entry in tests/test_case1.py):
+Which reproduces Table 1 (`run_repetitive`, `run_computed_torque`, `compare`; asserted entry
+by entry in tests/test_case1.py):
 
 - RC columns: forward Euler at 1 ms with the thesis' gains and L = 0.984 s (D = 984 samples;
   L = 0.984137 s gives the same D). 25 of 28 RC entries match to the printed digits; the
-  full-horizon int |u| of rows (0.1, 0), (0.01, 0.01), (0.1, 0.1) do not (see
-  `UNREPRODUCED`).
+  full-horizon int |u| of rows (0.1, 0), (0.01, 0.01), (0.1, 0.1) do not (`UNREPRODUCED`
+  gives what was tried, and why the printed values contradict the thesis' other rows). The
+  RC numbers are those of the 1 ms discretisation itself: Euler at 0.1 ms gives
+  int_17^60 |e| = 0.0025, semi-implicit Euler at 1 ms 0.0020, instead of 0.0028.
 - CT columns: only the continuous-time simulation; forward Euler at 1 ms gives
-  int_17^60 |e| = 0.0319 at d0 = d1 = 0 instead of 0.0000 (the Euler error of the double
-  integrator, a steady 1 ms lag). All 28 CT entries match, with rows (0, 0.01)/(0.01, 0) and
+  int_17^60 |e| = 0.0319 at d0 = d1 = 0 instead of 0.0000 (forward Euler's discretisation
+  error on the double integrator, which the CT law leaves as a steady periodic error). All 28 CT entries match, with rows (0, 0.01)/(0.01, 0) and
   (0, 0.1)/(0.1, 0) swapped in the thesis' full-horizon CT columns (errata).
 
 Printed digits: the e columns are printed with 4 decimals; all 28 u entries end in 0
@@ -32,6 +36,10 @@ Printed digits: the e columns are printed with 4 decimals; all 28 u entries end 
 CT at d = 0, where e = 0 and u = r'' exactly: int_17^60 |r''| dt = 43 * 0.3 (2 pi)^2 (2/pi) =
 103.2 pi = 324.2124..., printed 324,20; and int_0^60 |r''| dt = 344.0022, printed 344,00.
 So u entries are compared at 0.1, e entries at 0.0001 (`PRINTED_DECIMALS`).
+
+`python -m wamrc case1 [--gains thesis|lmi] [--out DIR]` writes table1.md, table1.csv and
+Figs. 6, 9, 10, 11 (PNG) to DIR (default results/case1/); with `--gains lmi` table1.md also
+holds the RC columns with the LMI design's gains (wamrc.design) next to the thesis' gains.
 """
 
 from __future__ import annotations
@@ -39,6 +47,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -95,14 +104,15 @@ ERRATA_SWAPS: dict[tuple[str, str, str], dict[tuple[float, float], tuple[float, 
 
 UNREPRODUCED: dict[tuple[tuple[float, float], tuple[str, str, str]], str] = {
     (row, ("u", "0-60", "RC")): (
-        "not reproduced: the thesis' full-horizon RC int|u| rises 344.2 -> 344.3/344.4/344.6 in "
-        "rows (0.1,0), (0.01,0.01), (0.1,0.1) while its own 17-60 s column stays 324.3/324.3/"
-        "324.4, so the extra 0.1-0.4 would all come from 0-17 s; our forward-Euler run (which "
-        "matches the other 25 RC entries) gives 344.24/344.18/344.34 and no variant tried "
-        "reaches them (L = 0.984137 with a fractional delay, semi-implicit Euler, Euler at "
-        "0.1 ms, trapezoidal quadrature, metric on u + f or u - f). Row (0.01,0.01) is "
-        "inconsistent with the thesis' own rows: (0.01,0) and (0,0.01) both print 344.2 and "
-        "0-17 s only carries int|f| = 0.06 of friction for (0.01,0.01)")
+        "not reproduced (ours 344.24 / 344.18 / 344.34 for rows (0.1,0) / (0.01,0.01) / "
+        "(0.1,0.1), thesis 344.3 / 344.4 / 344.6). The same run matches the other 25 RC entries, "
+        "including these rows' 17-60 s int|u|, so the thesis' surplus lies in 0-17 s. Tried, "
+        "none reaches the printed values: L = 0.984137 s with a fractional delay, semi-implicit "
+        "Euler, Euler at 0.1 ms, trapezoidal quadrature, the metric on u + f or u - f, and every "
+        "corner of the gains' printed rounding (KP +-5, KD +-0.5, Krc +-5: changes < 0.002). "
+        "The printed rows contradict each other: the friction's effect on int|u| is additive "
+        "at d = 0.01 (ours: 344.1749 + 344.1773 - 344.1737 = 344.1785 vs 344.1788 simulated), "
+        "and the thesis prints 344.2 for (0,0), (0,0.01) and (0.01,0) but 344.4 for (0.01,0.01)")
     for row in ((0.1, 0.0), (0.01, 0.01), (0.1, 0.1))}
 """Entries we could not reproduce, with what was tried."""
 
@@ -114,8 +124,9 @@ FIGURE_ROW = (0.1, 0.1)
 class Run:
     """One Case-1 simulation of len(rows) independent joints (channels), recorded on the grid.
 
-    t: (K,) sample times; q, e, u: (K, n_rows) position, error r - q and input nu at t;
-    integrals: {(quantity, window): (n_rows,) array} of int |e| and int |u|.
+    t: (K,) sample times; r: (K,) reference; q, e, u: (K, n_rows) position, error r - q and
+    input nu at t; integrals: {(quantity, window): (n_rows,) array} of int |e| and int |u|,
+    window "17-60" = [STEADY_FROM, horizon] and "0-60" = [0, horizon].
     """
 
     rows: tuple[tuple[float, float], ...]
@@ -134,7 +145,8 @@ def _coefficients(rows: Sequence[tuple[float, float]]) -> tuple[NDArray[np.float
     return table[:, 0], table[:, 1]
 
 
-def _row_tuples(d0: NDArray[np.float64], d1: NDArray[np.float64]) -> tuple[tuple[float, float], ...]:
+def _row_tuples(d0: NDArray[np.float64],
+                d1: NDArray[np.float64]) -> tuple[tuple[float, float], ...]:
     return tuple((float(a), float(b)) for a, b in zip(d0, d1))
 
 
@@ -247,7 +259,7 @@ def compare(rc: Run, ct: Run) -> list[Entry]:
     """All 56 entries: thesis vs ours (errata swaps applied, unreproduced entries explained)."""
     runs = {"RC": rc, "CT": ct}
     entries = []
-    for i, row in enumerate(ROWS):
+    for row in ROWS:
         for j, column in enumerate(COLUMNS):
             quantity, window, controller = column
             values = runs[controller].integrals[(quantity, window)]
@@ -341,14 +353,15 @@ def markdown(entries: list[Entry], runs: dict[str, Run], gains: RepetitiveGains,
         rc_columns = [c for c in COLUMNS if c[2] == "RC"]
         lines += ["", "## RC: the thesis' gains vs the LMI gains", "",
                   f"LMI gains (wamrc.design): KP = {lmi_gains.kp:.6g}, KD = {lmi_gains.kd:.6g}, "
-                  f"Krc = {lmi_gains.krc:.6g}; same L, wc and forward Euler at 1 ms. CT as "
-                  "above for reference.", "",
+                  f"Krc = {lmi_gains.krc:.6g}; L from eq. 139 (same D = 984 samples), "
+                  "wc = 20 pi rad/s, forward Euler at 1 ms.", "",
                   "| d0, d1 | " + " | ".join(f"{_column_text(c)} {name}" for c in rc_columns
                                              for name in ("thesis", "LMI")) + " |",
                   "|---|" + "---|" * 2 * len(rc_columns)]
         for i, row in enumerate(ROWS):
-            cells = [_value_text(run.integrals[c[:2]][i], c[0]) for c in rc_columns
-                     for run in (runs["RC"], lmi_run)]
+            cells = [f"{run.integrals[c[:2]][i]:.2e}" if c[0] == "e" else
+                     _value_text(run.integrals[c[:2]][i], c[0])
+                     for c in rc_columns for run in (runs["RC"], lmi_run)]
             lines.append(f"| {_row_text(row)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -368,7 +381,7 @@ def write_csv(path: Path, entries: list[Entry]) -> None:
 
 
 def figure6(path: Path) -> Path:
-    """Fig. 6: Bode plot of the ideal, filtered and delay-corrected H_rc (L_Ref = 1 s, wc = 8 pi)."""
+    """Fig. 6: Bode plot of the ideal, filtered and delay-corrected H_rc (L = 1 s, wc = 8 pi)."""
     period, cutoff = 1.0, 8.0 * math.pi
     hertz = np.linspace(0.05, 5.0, 4000)
     omega = 2.0 * math.pi * hertz
@@ -399,36 +412,44 @@ def _time_figure(path: Path, title: str, ylabel: str, t: NDArray[np.float64],
     figure, axes = new_figure(rows=2, title=title, sharex=False)
     window = (t >= zoom[0]) & (t <= zoom[1])
     for label, values, color in curves:
-        style = "--" if label == "reference" else "-"
-        axes[0].plot(t, values, style, color=color, label=label, linewidth=1.0)
-        axes[1].plot(t[window], values[window], style, color=color, label=label, linewidth=1.2)
+        reference = label == "reference"
+        style = dict(linestyle="--" if reference else "-", color=color, label=label,
+                     zorder=3 if reference else 2)
+        axes[0].plot(t, values, linewidth=1.0, **style)
+        axes[1].plot(t[window], values[window], linewidth=1.5, **style)
     label_axes(axes[0], "time t [s]", ylabel, "0-60 s")
     label_axes(axes[1], "time t [s]", ylabel, f"zoom {zoom[0]:g}-{zoom[1]:g} s (steady state)")
     return save_figure(figure, path)
 
 
-def figures(out: Path, rc: Run, ct: Run, row: tuple[float, float] = FIGURE_ROW) -> list[Path]:
+def figures(out: Path, rc: Run, ct: Run, row: tuple[float, float] = FIGURE_ROW,
+            rc_label: str = "RC") -> list[Path]:
     """Figs. 6, 9, 10, 11 as PNG in `out` (Figs. 9-11 for the Table 1 row `row`)."""
     i, j = rc.rows.index(row), ct.rows.index(row)
     case = f"$d_0$ = {row[0]:g}, $d_1$ = {row[1]:g} 1/s"
     return [
         figure6(out / "fig6_repetitive_bode.png"),
         _time_figure(out / "fig9_position.png", f"Fig. 9: Case 1, position and reference, {case}",
-                     "position q [rad]", rc.t, [("reference", rc.r, COLORS["reference"]),
-                                                ("RC", rc.q[:, i], COLORS["RC"]),
-                                                ("CT", ct.q[:, j], COLORS["CT"])]),
+                     "position q [rad]", rc.t, [(rc_label, rc.q[:, i], COLORS["RC"]),
+                                                ("CT", ct.q[:, j], COLORS["CT"]),
+                                                ("reference", rc.r, COLORS["reference"])],
+                     zoom=(59.1, 59.4)),
         _time_figure(out / "fig10_error.png", f"Fig. 10: Case 1, tracking error e = r - q, {case}",
-                     "error e [rad]", rc.t, [("RC", rc.e[:, i], COLORS["RC"]),
+                     "error e [rad]", rc.t, [(rc_label, rc.e[:, i], COLORS["RC"]),
                                              ("CT", ct.e[:, j], COLORS["CT"])]),
         _time_figure(out / "fig11_control.png", f"Fig. 11: Case 1, control signal, {case}",
-                     "input u = $\\nu$ [rad/s$^2$]", rc.t, [("RC", rc.u[:, i], COLORS["RC"]),
-                                                           ("CT", ct.u[:, j], COLORS["CT"])]),
+                     "input u = $\\nu$ [rad/s$^2$]", rc.t,
+                     [(rc_label, rc.u[:, i], COLORS["RC"]), ("CT", ct.u[:, j], COLORS["CT"])]),
     ]
 
 
-def _lmi_gains() -> RepetitiveGains:
-    from wamrc import design
-    return design.lmi_gains()
+def run_repetitive_lmi() -> tuple[RepetitiveGains, Run]:
+    """RC with the gains of wamrc.design (its loop's L and wc), forward Euler at 1 ms."""
+    from wamrc.design import design_gains
+
+    design = design_gains()
+    loop = design.spec.loop
+    return design.gains, run_repetitive(design.gains, loop.delay, loop.wc)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -440,17 +461,25 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    lmi_gains = _lmi_gains() if args.gains == "lmi" else None
+    lmi = None
+    if args.gains == "lmi":
+        from wamrc.design import DesignError
+
+        try:
+            lmi = run_repetitive_lmi()
+        except DesignError as error:
+            print(f"case1 --gains lmi: the LMI design failed: {error}", file=sys.stderr)
+            return 1
     runs = {"RC": run_repetitive(), "CT": run_computed_torque(),
             "CT Euler": run_computed_torque(continuous=False)}
     entries = compare(runs["RC"], runs["CT"])
-    lmi = None if lmi_gains is None else (lmi_gains, run_repetitive(lmi_gains))
     args.out.mkdir(parents=True, exist_ok=True)
     text = markdown(entries, runs, THESIS_GAINS, lmi)
     (args.out / "table1.md").write_text(text)
     write_csv(args.out / "table1.csv", entries)
     print(text)
-    for path in figures(args.out, runs["RC"] if lmi is None else lmi[1], runs["CT"]):
+    rc_run, rc_label = (runs["RC"], "RC") if lmi is None else (lmi[1], "RC (LMI gains)")
+    for path in figures(args.out, rc_run, runs["CT"], rc_label=rc_label):
         print(f"wrote {path}")
     print(f"wrote {args.out / 'table1.md'}\nwrote {args.out / 'table1.csv'}")
     return 0

@@ -19,7 +19,6 @@ import json
 import os
 import subprocess
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -43,16 +42,33 @@ class CompileError(RuntimeError):
     """The C compiler rejected a generated file (the message carries its diagnostics)."""
 
 
-@dataclass(frozen=True)
 class CompiledDynamics:
-    """The four generated functions of one robot, loaded from a compiled shared library."""
+    """The four generated functions of one robot, loaded from a compiled shared library.
 
-    name: str
-    ndof: int
-    runtime_parameters: bool
-    library_path: Path
-    functions: dict[str, Callable]  # ctypes functions, argtypes set: (POINTER(c_double), ...)
-    _unchecked: dict[str, Callable]
+    The numpy methods (mass_matrix, ...) copy their inputs into per-instance buffers and return
+    a fresh output array, so one instance must not be shared between threads; bind() calls on
+    the caller's own arrays have no such restriction."""
+
+    def __init__(self, name: str, ndof: int, runtime_parameters: bool, library_path: Path):
+        self.name, self.ndof, self.runtime_parameters = name, ndof, runtime_parameters
+        self.library_path = library_path
+        handle = ctypes.CDLL(str(library_path))
+        self.functions: dict[str, Callable] = {}  # ctypes functions, argtypes (POINTER(c_double), ...)
+        self._unchecked: dict[str, Callable] = {}
+        for quantity in SIGNATURES:
+            function = getattr(handle, f"{name}_{quantity}")
+            function.restype = None
+            function.argtypes = [_DOUBLE_POINTER] * len(self.parameters(quantity))
+            self.functions[quantity] = function
+            # bind() checks its arrays once; a second handle without argtypes skips ctypes'
+            # per-call conversion of the already-typed pointers (about 3x less call overhead).
+            self._unchecked[quantity] = handle[f"{name}_{quantity}"]
+            self._unchecked[quantity].restype = None
+        self._buffers = {
+            quantity: {argument: np.zeros(self.size(argument)) for argument in self.parameters(quantity)}
+            for quantity in SIGNATURES
+        }
+        self._buffered = {quantity: self.bind(quantity, **self._buffers[quantity]) for quantity in SIGNATURES}
 
     @classmethod
     def load(
@@ -70,18 +86,7 @@ class CompiledDynamics:
         manifest = json.loads((folder / "manifest.json").read_text())
         name = manifest["name"]
         library = compile_library(folder, name, Path(build_dir) if build_dir else CACHE_DIR, tuple(cflags))
-        handle = ctypes.CDLL(str(library))
-        functions, unchecked = {}, {}
-        for quantity, (inputs, outputs) in SIGNATURES.items():
-            function = getattr(handle, f"{name}_{quantity}")
-            function.restype = None
-            function.argtypes = [_DOUBLE_POINTER] * (len(inputs) + len(outputs) + manifest["runtime_parameters"])
-            functions[quantity] = function
-            # bind() checks its arrays once; a second handle without argtypes skips ctypes'
-            # per-call conversion of the already-typed pointers (about 3x less call overhead).
-            unchecked[quantity] = handle[f"{name}_{quantity}"]
-            unchecked[quantity].restype = None
-        return cls(name, manifest["ndof"], manifest["runtime_parameters"], library, functions, unchecked)
+        return cls(name, manifest["ndof"], manifest["runtime_parameters"], library)
 
     @property
     def nparams(self) -> int:
@@ -128,19 +133,16 @@ class CompiledDynamics:
     def _evaluate(self, quantity: str, inputs: tuple, p) -> np.ndarray:
         if (p is not None) != self.runtime_parameters:
             raise TypeError(f"{self.name}_{quantity}: p is {'required' if self.runtime_parameters else 'not accepted'}")
-        names, (output_name,) = SIGNATURES[quantity]
-        output = np.empty(self.size(output_name))
-        arrays = [self._input(name, value) for name, value in zip(names, inputs)] + [output]
+        names, (output,) = SIGNATURES[quantity]
+        buffers = self._buffers[quantity]
         if p is not None:
-            arrays.append(self._input("p", p))
-        self.functions[quantity](*(array.ctypes.data_as(_DOUBLE_POINTER) for array in arrays))
-        return output
-
-    def _input(self, name: str, value) -> np.ndarray:
-        array = np.ascontiguousarray(value, dtype=np.float64)
-        if array.size != self.size(name):
-            raise ValueError(f"{name} must hold {self.size(name)} doubles, got shape {array.shape}")
-        return array
+            names, inputs = names + ("p",), inputs + (p,)
+        for name, value in zip(names, inputs):
+            if np.shape(value) != buffers[name].shape:
+                raise ValueError(f"{name} must hold {buffers[name].size} doubles, got shape {np.shape(value)}")
+            buffers[name][:] = value
+        self._buffered[quantity]()
+        return buffers[output].copy()
 
     def _pointer(self, name: str, array: np.ndarray, writable: bool):
         if not isinstance(array, np.ndarray) or array.dtype != np.float64 or not array.flags.c_contiguous:

@@ -32,8 +32,10 @@ with x_rc[0] = 0 and x_rc[j] = e[j] = 0 for j < 0 (the controller starts at rest
 x_rc[k-D] + e[k-D] = y_rc[k-D], the delay line is one preallocated ring buffer of the last D
 values of y_rc per joint: at step k the slot at the read/write index holds y_rc[k-D]; it is
 read, then overwritten with y_rc[k], and the index advances modulo D. Every step is the
-same fixed sequence of IEEE multiply-adds (written out in `step`), so a C port that keeps the
-operation order gives bit-identical results.
+same fixed sequence of IEEE multiplies and adds (written out in `step`, left to right, with
+Ts wc precomputed as one product), so a C port that keeps the operation order and does not
+fuse them into FMAs (GCC: -ffp-contract=off, the default under -std=c99) gives bit-identical
+results.
 """
 
 from __future__ import annotations
@@ -95,7 +97,8 @@ class RepetitiveController:
     def __init__(self, gains: RepetitiveGains, n_joints: int, delay: float = THESIS_DELAY,
                  cutoff: float = THESIS_CUTOFF, sample_time: float = SAMPLE_TIME) -> None:
         if not isinstance(n_joints, int) or n_joints < 1:
-            raise ValueError(f"RepetitiveController: n_joints must be a positive int, got {n_joints!r}")
+            raise ValueError("RepetitiveController: n_joints must be a positive int, "
+                             f"got {n_joints!r}")
         if not sample_time > 0.0 or not cutoff > 0.0:
             raise ValueError("RepetitiveController: sample_time and cutoff must be positive, "
                              f"got sample_time={sample_time!r}, cutoff={cutoff!r}")
@@ -164,7 +167,8 @@ class JointSwitch:
     def __init__(self, selected: Controller, other: Controller, mask: ArrayLike) -> None:
         self.mask = np.asarray(mask, dtype=bool)
         if self.mask.ndim != 1:
-            raise ValueError(f"JointSwitch: mask must be one flag per joint, got shape {self.mask.shape}")
+            raise ValueError("JointSwitch: mask must be one flag per joint, "
+                             f"got shape {self.mask.shape}")
         self.selected = selected
         self.other = other
 

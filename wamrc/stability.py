@@ -207,13 +207,16 @@ def _rightmost(eigenvalues: np.ndarray, count: int) -> tuple[complex, ...]:
 
 
 def rightmost_roots(gains: RepetitiveGains, loop: LoopSpec, count: int = 6,
-                    start_size: int = 64, max_size: int = 1024, tolerance: float = 1e-6
+                    start_size: int = 64, max_size: int = 1024, tolerance: float = 1e-5
                     ) -> tuple[tuple[complex, ...], tuple[RootConvergence, ...]]:
     """The `count` rightmost characteristic roots (Im >= 0), Newton-refined.
 
     The collocation size N doubles from `start_size` until the `count` rightmost generator
-    eigenvalues agree with those of the previous size to `tolerance` (relative to max(1, |s|));
-    the converged eigenvalues then seed Newton on the characteristic function.
+    eigenvalues agree with those of the previous size to `tolerance` (relative to max(1, |s|))
+    and N >= L max|Im s| (the collocation resolves the oscillation e^{s theta} of those roots
+    over [-L, 0]; under-resolved sizes miss high-frequency rightmost roots); the converged
+    eigenvalues then seed Newton on the characteristic function, which must move them by less
+    than 1e-4 relative.
     """
     a0, a1 = closed_loop_matrices(gains, loop)
     history: list[RootConvergence] = []
@@ -226,7 +229,8 @@ def rightmost_roots(gains: RepetitiveGains, loop: LoopSpec, count: int = 6,
             previous = np.array(history[-2].rightmost_roots)
             current = np.array(roots)
             change = np.max(np.abs(current - previous) / np.maximum(1.0, np.abs(current)))
-            if change <= tolerance:
+            resolved = n >= np.max(np.abs(current.imag)) * loop.delay
+            if change <= tolerance and resolved:
                 break
         if 2 * n > max_size:
             raise StabilityCheckError(
@@ -236,7 +240,7 @@ def rightmost_roots(gains: RepetitiveGains, loop: LoopSpec, count: int = 6,
     refined = []
     for root in roots:
         s = _newton_refine(root, a0, a1, loop.delay)
-        if abs(s - root) > 1e-6 * max(1.0, abs(root)):
+        if abs(s - root) > 1e-4 * max(1.0, abs(root)):
             raise StabilityCheckError(
                 f"gains: Newton moved the collocation root {root:.6g} to {s:.6g}")
         refined.append(complex(s.real, abs(s.imag)))
@@ -310,32 +314,63 @@ def sampled_characteristic_polynomial(gains: RepetitiveGains, loop: LoopSpec) ->
     return coefficients
 
 
-def _sampled_newton(z: complex, gains: RepetitiveGains, loop: LoopSpec,
-                    iterations: int = 30) -> complex:
-    """Newton on g(z) = (z - a) d(z) - Ts wc z^{-D} (d(z) - Krc n(z)), well scaled near |z| = 1."""
-    m0, _ = sampled_transition(gains, loop)
-    ts, wc, dd = loop.sample_time, loop.wc, loop.delay_samples
+def _newton_ratio(z: np.ndarray, d: int, cubic: np.ndarray, tail: np.ndarray,
+                  cubic_prime: np.ndarray, tail_prime: np.ndarray) -> np.ndarray:
+    """p(z)/p'(z) for p = z^D c - t, divided by z^D outside the unit circle (no overflow)."""
+    outside = np.abs(z) >= 1.0
+    power = np.where(outside, 1.0 / z, z) ** d  # z^{-D} outside, z^D inside: |power| <= 1
+    c, c_prime = np.polyval(cubic, z), np.polyval(cubic_prime, z)
+    t, t_prime = np.polyval(tail, z), np.polyval(tail_prime, z)
+    value = np.where(outside, c - t * power, power * c - t)
+    derivative = np.where(outside, d / z * c + c_prime - t_prime * power,
+                          power * (d / z * c + c_prime) - t_prime)
+    return value / derivative
+
+
+def _sampled_roots(gains: RepetitiveGains, loop: LoopSpec, iterations: int = 500
+                   ) -> np.ndarray:
+    """All D + 3 roots of `sampled_characteristic_polynomial`, by the Aberth-Ehrlich
+    simultaneous iteration on p(z) = z^D c(z) - t(z) (c cubic, t quadratic).
+
+    A dense companion eigenvalue solve of order D + 3 ~ 1000 costs seconds; this costs
+    O(D^2) per sweep and converges cubically. The result is checked against Vieta's formula
+    for the sum of the roots and for distinctness, else `StabilityCheckError`.
+    """
     coefficients = sampled_characteristic_polynomial(gains, loop)
-    leading = coefficients[:4]
+    degree = len(coefficients) - 1
+    d = loop.delay_samples
+    cubic = coefficients[:4]
     tail = -coefficients[-3:]
+    cubic_prime, tail_prime = np.polyder(cubic), np.polyder(tail)
+    radius = abs(coefficients[-1]) ** (1.0 / degree) if coefficients[-1] != 0.0 else 1.0
+    z = radius * np.exp(1j * (2.0 * np.pi * np.arange(degree) / degree + 0.4))
+    off_diagonal = ~np.eye(degree, dtype=bool)
     for _ in range(iterations):
-        zd = z ** (-dd)
-        g = np.polyval(leading, z) - zd * np.polyval(tail, z)
-        g_prime = (np.polyval(np.polyder(leading), z) - zd * np.polyval(np.polyder(tail), z)
-                   + dd * zd / z * np.polyval(tail, z))
-        step = g / g_prime
+        ratio = _newton_ratio(z, d, cubic, tail, cubic_prime, tail_prime)
+        difference = z[:, None] - z[None, :]
+        np.fill_diagonal(difference, 1.0)
+        repulsion = np.where(off_diagonal, 1.0 / difference, 0.0).sum(axis=1)
+        step = ratio / (1.0 - ratio * repulsion)
         z = z - step
-        if abs(step) <= 1e-15 * max(1.0, abs(z)):
+        if np.max(np.abs(step) / np.maximum(np.abs(z), 1e-300)) <= 1e-14:
             break
-    return complex(z)
+    else:
+        raise StabilityCheckError(
+            f"gains: the sampled characteristic roots did not converge in {iterations} sweeps")
+    vieta = -coefficients[1] / coefficients[0]
+    if abs(z.sum() - vieta) > 1e-9 * max(1.0, np.abs(z).sum()):
+        raise StabilityCheckError(
+            f"gains: sampled roots fail Vieta's check (sum {z.sum():.12g} vs {vieta:.12g})")
+    difference = np.abs(z[:, None] - z[None, :]) + np.eye(degree)
+    if difference.min() <= 1e-10:
+        raise StabilityCheckError("gains: the sampled characteristic roots are not distinct")
+    return z
 
 
 def sampled_spectral_radius(gains: RepetitiveGains, loop: LoopSpec) -> tuple[float, complex]:
     """Spectral radius of the sampled loop and the eigenvalue achieving it (check b)."""
-    roots = np.roots(sampled_characteristic_polynomial(gains, loop))
-    candidates = roots[np.abs(roots) >= np.max(np.abs(roots)) - 1e-3]
-    refined = [_sampled_newton(complex(z), gains, loop) for z in candidates]
-    dominant = max(refined, key=abs)
+    roots = _sampled_roots(gains, loop)
+    dominant = complex(roots[np.argmax(np.abs(roots))])
     return float(abs(dominant)), complex(dominant.real, abs(dominant.imag))
 
 

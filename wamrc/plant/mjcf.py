@@ -34,13 +34,19 @@ COLOURS = ("0.55 0.58 0.62 1", "0.85 0.55 0.25 1")
 
 @dataclass(frozen=True)
 class PlantOptions:
-    """Choices of the MuJoCo plant. Defaults are the thesis' plant: 100 us step, no joint
-    damping, no armature, no contacts. RK4 is the default integrator: with no stiff terms
-    (no contacts, no damping in the model) its 4th-order error at 100 us is far below the
-    controller's effects, while (semi-implicit) Euler drifts at first order."""
+    """Choices of the MuJoCo plant. Defaults are the thesis' plant (section 5.5.1): 100 us
+    step, no joint damping, no armature, no contacts, joint limits on.
+
+    Integrator: MuJoCo's semi-implicit Euler. It is the only choice that runs the thesis'
+    600,000 steps of a 60 s rollout in a few seconds here (about 4 us per step on the 2-core
+    CI machine; RK4 costs four forward passes, about 16 us). For this model (no damping, no
+    actuators) "implicitfast" gives bit-identical results at 10 % more cost. Against RK4 at
+    the same 100 us step the sampled joint angles differ by at most about 1.5e-4 rad and the
+    tables' integrals by 0.1-1 %; `python -m wamrc tables` reports that check, and every
+    command takes --integrator RK4 for the accurate (slower) plant."""
 
     timestep: float = 1e-4
-    integrator: str = "RK4"
+    integrator: str = "Euler"
     joint_limits: bool = True
     rotor_inertia: bool = False
     visual: bool = True
@@ -125,13 +131,26 @@ def mjcf(robot: Robot, options: PlantOptions = PlantOptions()) -> str:
         "  <default>",
         '    <default class="visual"><geom contype="0" conaffinity="0" group="1"/></default>',
         "  </default>",
-        '  <visual><global offwidth="1280" offheight="720"/></visual>',
-        "  <worldbody>",
+        '  <visual>',
+        '    <global offwidth="1920" offheight="1080"/>',
+        '    <headlight ambient="0.35 0.35 0.35" diffuse="0.55 0.55 0.55" specular="0.1 0.1 0.1"/>',
+        '  </visual>',
     ]
     if options.visual:
         lines += [
-            '    <light pos="0 0 3" dir="0 0 -1" directional="true"/>',
-            '    <geom type="plane" size="2 2 0.01" pos="0 0 -0.05" rgba="0.9 0.9 0.9 1" class="visual"/>',
+            "  <asset>",
+            '    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.92 0.94 0.97" rgb2="0.55 0.62 0.7" '
+            'width="32" height="512"/>',
+            '    <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.82" rgb2="0.7 0.7 0.7" '
+            'width="512" height="512"/>',
+            '    <material name="floor" texture="grid" texrepeat="8 8" reflectance="0.05"/>',
+            "  </asset>",
+        ]
+    lines.append("  <worldbody>")
+    if options.visual:
+        lines += [
+            '    <light pos="1 -1 3" dir="-0.3 0.3 -1" directional="true" diffuse="0.6 0.6 0.6"/>',
+            '    <geom type="plane" size="2 2 0.01" pos="0 0 -0.05" material="floor" class="visual"/>',
             f'    <geom type="cylinder" size="0.08 0.025" pos="0 0 -0.025" rgba="{COLOURS[0]}" class="visual"/>',
         ]
     indent = "    "

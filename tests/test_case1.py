@@ -1,0 +1,178 @@
+"""Case 1 (section 5.4): Table 1 reproduced entry by entry, with the errata handled explicitly.
+
+The printed table is copied here literally (not imported) so that the test checks the module's
+numbers against the thesis, not against themselves.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from wamrc import case1
+
+# (d0, d1): int_17^60|e| RC, CT; int_17^60|u| RC, CT; int_0^60|e| RC, CT; int_0^60|u| RC, CT
+PRINTED = {
+    (0.0, 0.0): ("0,0028", "0,0000", "324,30", "324,20", "0,0044", "0,0000", "344,20", "344,00"),
+    (0.0, 0.01): ("0,0028", "0,0032", "324,30", "324,10", "0,0044", "0,0054", "344,20", "343,80"),
+    (0.0, 0.1): ("0,0028", "0,0317", "324,30", "323,00", "0,0044", "0,0534", "344,20", "342,10"),
+    (0.01, 0.0): ("0,0028", "0,0050", "324,30", "324,00", "0,0044", "0,0034", "344,20", "343,90"),
+    (0.1, 0.0): ("0,0028", "0,0496", "324,30", "322,40", "0,0044", "0,0341", "344,30", "342,80"),
+    (0.01, 0.01): ("0,0028", "0,0082", "324,30", "323,90", "0,0044", "0,0088", "344,40", "343,70"),
+    (0.1, 0.1): ("0,0028", "0,0809", "324,40", "321,20", "0,0044", "0,0872", "344,60", "340,90"),
+}
+COLUMNS = [(q, w, c) for w in ("17-60", "0-60") for q in ("e", "u") for c in ("RC", "CT")]
+SWAPPED = {(0.0, 0.01): (0.01, 0.0), (0.01, 0.0): (0.0, 0.01),
+           (0.0, 0.1): (0.1, 0.0), (0.1, 0.0): (0.0, 0.1)}
+"""Errata: in the full-horizon CT columns these rows' printed values belong to the other row."""
+NOT_REPRODUCED = {(0.1, 0.0): 344.24, (0.01, 0.01): 344.18, (0.1, 0.1): 344.34}
+"""Full-horizon RC int|u| that we do not reproduce (case1.UNREPRODUCED): our value, to 0.01."""
+
+
+def printed_value(text: str) -> float:
+    return float(text.replace(",", "."))
+
+
+def at_printed_resolution(value: float, quantity: str) -> float:
+    """e is printed to 4 decimals; u to 4 significant digits (0.1), padded with a 0."""
+    return round(value, 4 if quantity == "e" else 1)
+
+
+@pytest.fixture(scope="module")
+def runs() -> dict[str, case1.Run]:
+    return {"RC": case1.run_repetitive(), "CT": case1.run_computed_torque(),
+            "CT Euler": case1.run_computed_torque(continuous=False)}
+
+
+def ours(run: case1.Run, row, quantity: str, window: str) -> float:
+    return float(run.integrals[(quantity, window)][run.rows.index(row)])
+
+
+def test_module_table_is_the_printed_table():
+    assert case1.ROWS == tuple(PRINTED)
+    assert case1.COLUMNS == tuple(COLUMNS)
+    for row, texts in PRINTED.items():
+        assert case1.THESIS_TABLE1[row] == tuple(printed_value(text) for text in texts)
+
+
+def test_u_columns_are_printed_to_four_significant_digits():
+    """CT at d = 0 has e = 0 and u = r'' exactly: int_17^60 |r''| = 103.2 pi = 324.212...,
+    printed 324,20, so the u entries carry 0.1 resolution, not 0.01."""
+    exact = 43 * 0.3 * (2 * math.pi) ** 2 * (2 / math.pi)
+    assert exact == pytest.approx(103.2 * math.pi, rel=1e-15)
+    assert round(exact, 1) == 324.2 and round(exact, 2) != 324.20
+    assert all(text.endswith("0") for texts in PRINTED.values() for text, (q, _, _)
+               in zip(texts, COLUMNS) if q == "u")
+
+
+@pytest.mark.parametrize("row", list(PRINTED))
+def test_table1_row(runs, row):
+    """All 8 entries of one row, against the printed digits."""
+    for text, (quantity, window, controller) in zip(PRINTED[row], COLUMNS):
+        thesis = printed_value(text)
+        value = ours(runs[controller], row, quantity, window)
+        where = f"row {row}, int_{window}|{quantity}| {controller}"
+        if controller == "CT" and window == "0-60" and row in SWAPPED:
+            partner = ours(runs["CT"], SWAPPED[row], quantity, window)
+            assert at_printed_resolution(partner, quantity) == thesis, where
+            assert at_printed_resolution(value, quantity) != thesis, f"{where}: no longer swapped?"
+        elif controller == "RC" and quantity == "u" and window == "0-60" and row in NOT_REPRODUCED:
+            assert round(value, 2) == NOT_REPRODUCED[row], where
+            assert at_printed_resolution(value, quantity) != thesis, where
+        else:
+            assert at_printed_resolution(value, quantity) == thesis, (where, value)
+
+
+def test_compare_agrees_with_this_test(runs):
+    entries = case1.compare(runs["RC"], runs["CT"])
+    assert len(entries) == 56
+    assert sum(entry.matches for entry in entries) == 53
+    unmatched = {(entry.row, entry.column) for entry in entries if not entry.matches}
+    assert unmatched == {(row, ("u", "0-60", "RC")) for row in NOT_REPRODUCED}
+    assert all(entry.cause for entry in entries if not entry.matches)
+    swapped = [entry for entry in entries if entry.cause.startswith("errata")]
+    assert len(swapped) == 8 and all(entry.matches for entry in swapped)
+
+
+def test_forward_euler_does_not_reproduce_the_ct_columns(runs):
+    """Errata: Euler at 1 ms gives int_17^60 |e| = 0.032 for CT at d = 0, not 0.0000."""
+    euler = runs["CT Euler"]
+    assert ours(euler, (0.0, 0.0), "e", "17-60") == pytest.approx(0.0319, abs=5e-5)
+    assert at_printed_resolution(ours(euler, (0.0, 0.0), "u", "17-60"), "u") != 324.2
+    assert ours(runs["CT"], (0.0, 0.0), "e", "0-60") < 1e-10
+
+
+def test_reports_and_figures(runs, tmp_path):
+    entries = case1.compare(runs["RC"], runs["CT"])
+    text = case1.markdown(entries, runs, case1.THESIS_GAINS)
+    assert "53 of 56 entries match." in text and text.count(" swap |") == 8
+    stand_in = (case1.THESIS_GAINS, runs["RC"])
+    side_by_side = case1.markdown(entries, runs, case1.THESIS_GAINS, stand_in)
+    assert "## RC: the thesis' gains vs the LMI gains" in side_by_side
+    case1.write_csv(tmp_path / "table1.csv", entries)
+    with open(tmp_path / "table1.csv") as stream:
+        lines = list(csv.DictReader(stream))
+    assert len(lines) == 56 and sum(line["matches"] == "yes" for line in lines) == 53
+    for path in case1.figures(tmp_path, runs["RC"], runs["CT"]):
+        assert path.stat().st_size > 20_000 and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_cli_options():
+    parser = argparse.ArgumentParser()
+    case1.configure(parser)
+    arguments = parser.parse_args([])
+    assert arguments.gains == "thesis" and str(arguments.out) == "results/case1"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--gains", "matlab"])
+
+
+@pytest.mark.slow
+def test_continuous_simulation_is_converged():
+    """Halving the RK4 step changes no entry by more than 1e-6 (e) / 1e-3 (u): two orders of
+    magnitude below the printed resolution."""
+    coarse = case1.run_computed_torque()
+    fine = case1.simulate_continuous(case1.ComputedTorque.from_settling_time(), step=5e-4)
+    for key in coarse.integrals:
+        tolerance = 1e-6 if key[0] == "e" else 1e-3
+        np.testing.assert_allclose(fine.integrals[key], coarse.integrals[key], rtol=0,
+                                   atol=tolerance)
+
+
+@pytest.mark.slow
+def test_cli_end_to_end(tmp_path):
+    assert case1.main(argparse.Namespace(gains="thesis", out=tmp_path)) == 0
+    assert {path.name for path in tmp_path.iterdir()} >= {
+        "table1.md", "table1.csv", "fig6_repetitive_bode.png", "fig9_position.png",
+        "fig10_error.png", "fig11_control.png"}
+
+
+def test_progress_is_quiet_for_short_runs_and_ends_at_100_percent(monkeypatch):
+    import io
+
+    from wamrc import progress
+
+    quiet = io.StringIO()
+    with progress.Progress(10, "short", stream=quiet) as bar:
+        bar.advance(10)
+    assert quiet.getvalue() == ""
+    monkeypatch.setattr(progress, "_QUIET_SECONDS", 0.0)
+    monkeypatch.setattr(progress, "_REDRAW_SECONDS", 0.0)
+    log = io.StringIO()
+    with progress.Progress(4, "long", stream=log) as bar:
+        for _ in range(4):
+            bar.advance()
+    lines = log.getvalue().splitlines()
+    assert lines and all(line.startswith("long [") for line in lines)
+    assert "100.0%" in lines[-1] and len(lines) == 4
+
+
+def test_lmi_gains_run(runs):
+    """--gains lmi: the LMI design's gains (wamrc.design) in the same Case-1 simulation."""
+    gains, run = case1.run_repetitive_lmi()
+    assert gains.krc > 0.0 and gains.kp < 0.0 and gains.kd < 0.0
+    steady = run.integrals[("e", "17-60")]
+    assert np.all(np.isfinite(steady)) and np.all(steady < runs["RC"].integrals[("e", "17-60")])

@@ -1,0 +1,177 @@
+"""Case 2's closed loop: the WAM in MuJoCo, linearised through the compiled generated C.
+
+Short rollouts (<= 10 s simulated) on a reference that is periodic from t = 0 and starts at
+the robot's initial state, so the steady state is reached without the thesis' 17 s lead-in.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from gen.emit import emit
+from gen.model import build_model
+from gen.robot import load
+from wamrc.case2 import Experiment, run, simulate
+from wamrc.compiled import CompiledDynamics
+from wamrc.linearization import DESCRIPTIONS, FeedbackLinearization, description_parameters, perturbed_robot
+from wamrc.plant import Plant
+from wamrc.trajectories import JointTrajectory, PeriodicReference
+
+
+@pytest.fixture(scope="module")
+def wam():
+    return load("wam7")
+
+
+@pytest.fixture(scope="module")
+def dynamics(wam, tmp_path_factory):
+    """wam7_params emitted fresh and compiled (the run-time-parameter variant)."""
+    out = tmp_path_factory.mktemp("generated")
+    return CompiledDynamics.load(emit(build_model(wam, runtime_parameters=True), out), build_dir=out / "build")
+
+
+def periodic_from_start() -> JointTrajectory:
+    """Trajectory B's pose and oscillations (eqs. 188-194) without the blends."""
+    offsets = (0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 0.0)
+    amplitudes = (0.0, 0.3, 0.2, 0.0, 0.0, 0.0, 0.0)
+    return JointTrajectory(tuple(PeriodicReference(period=1.0, offset=o, amplitude=a)
+                                 for o, a in zip(offsets, amplitudes)))
+
+
+def rollout(wam, dynamics, mask, description="D0", duration=5.0, friction=(0.0, 0.0), engine="c"):
+    trajectory = periodic_from_start()
+    start = trajectory(np.zeros(1))
+    return simulate(wam, trajectory, np.asarray(mask, dtype=bool), description_parameters(wam, description),
+                    friction, duration, engine=engine, dynamics=dynamics,
+                    q0=start.position[0], qd0=start.velocity[0])
+
+
+CT_EVERYWHERE = [False] * 7
+RC_ON_JOINT_2 = [False, True, False, False, False, False, False]
+
+
+def test_computed_torque_with_the_exact_model_tracks(wam, dynamics):
+    """D0, no friction: only the 1 ms zero-order hold separates CT from perfect tracking."""
+    result = rollout(wam, dynamics, CT_EVERYWHERE, duration=5.0)
+    worst = np.abs(result.error).max()
+    assert worst < 1e-3, f"max |e| = {worst:.2e} rad"
+
+
+def test_repetitive_control_beats_computed_torque_under_parametric_error(wam, dynamics):
+    """D3 (+30 % COM and inertia in the linearisation): RC on joint 2 ends with a smaller
+    error on joint 2 than CT; the last period (9-10 s) is compared."""
+    ct = rollout(wam, dynamics, CT_EVERYWHERE, description="D3", duration=10.0)
+    rc = rollout(wam, dynamics, RC_ON_JOINT_2, description="D3", duration=10.0)
+    last = slice(-1000, None)
+    ct_error, rc_error = (np.abs(r.error[last, 1]).max() for r in (ct, rc))
+    assert rc_error < 0.2 * ct_error, f"joint 2, last second: RC {rc_error:.2e} rad, CT {ct_error:.2e} rad"
+
+
+def test_torque_is_the_linearisation_through_the_generated_c(wam, dynamics):
+    """tau_c recorded in the loop is M^ nu + V^ + G^ of the description: equal to MuJoCo's
+    own M nu + qfrc_bias for D0, and different when the parameter vector is wrong."""
+    nominal = rollout(wam, dynamics, RC_ON_JOINT_2, duration=0.2)
+    plant = Plant(wam)
+    for k in range(0, 200, 37):
+        q, qd, nu = nominal.q[k], nominal.qd[k], nominal.nu[k]
+        expected = plant.mass_matrix(q) @ nu + plant.bias(q, qd)
+        np.testing.assert_allclose(nominal.tau[k], expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+    heavy = dataclasses.replace(wam, links=tuple(
+        dataclasses.replace(link, mass=2.0 * link.mass, inertia=tuple(2.0 * i for i in link.inertia)) if i == 1
+        else link for i, link in enumerate(wam.links)))
+    wrong = description_parameters(wam, "D0")
+    wrong[10:20] *= 2.0  # link 2 twice as heavy: p of the `heavy` arm
+    heavy_plant = Plant(heavy)
+    k = 100
+    q, qd, nu = nominal.q[k], nominal.qd[k], nominal.nu[k]
+    wrong_tau = FeedbackLinearization(dynamics, wrong).torque(q, qd, nu)
+    expected = heavy_plant.mass_matrix(q) @ nu + heavy_plant.bias(q, qd)
+    np.testing.assert_allclose(wrong_tau, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+    assert np.abs(wrong_tau - nominal.tau[k]).max() > 1e-2 * np.abs(nominal.tau[k]).max()
+    assert not np.array_equal(rollout(wam, dynamics, RC_ON_JOINT_2, description="D1", duration=0.2).tau, nominal.tau)
+
+
+def test_c_engine_equals_python_engine_bit_for_bit(wam, dynamics):
+    """The C loop and the Python controllers give identical samples (RC delay line wrapped,
+    friction and parametric error on)."""
+    args = dict(mask=RC_ON_JOINT_2, description="D3", duration=1.5, friction=(0.1, 0.1))
+    in_c = rollout(wam, dynamics, engine="c", **args)
+    in_python = rollout(wam, dynamics, engine="python", **args)
+    for name in ("q", "qd", "nu", "tau"):
+        np.testing.assert_array_equal(getattr(in_c, name), getattr(in_python, name), err_msg=name)
+
+
+def test_rollouts_are_deterministic(wam, dynamics):
+    experiment = Experiment("B", "rc", "D2", (0.01, 0.1), duration=1.2)
+    first, second = (run(experiment, wam, dynamics=dynamics) for _ in range(2))
+    assert first.metrics() == second.metrics()
+    np.testing.assert_array_equal(first.q, second.q)
+
+
+def test_friction_reaches_the_plant(wam, dynamics):
+    """Friction is unknown to the linearisation, so it must show as CT tracking error."""
+    clean = rollout(wam, dynamics, CT_EVERYWHERE, duration=2.0)
+    rough = rollout(wam, dynamics, CT_EVERYWHERE, duration=2.0, friction=(0.1, 0.1))
+    assert rough.integral("e")[1] > 2.0 * clean.integral("e")[1]
+
+
+def test_repetitive_joints_follow_section_5_5_1():
+    assert Experiment("A", "rc").repetitive_mask(7).tolist() == RC_ON_JOINT_2
+    assert Experiment("B", "rc").repetitive_mask(7).all()
+    assert not Experiment("B", "ct").repetitive_mask(7).any()
+
+
+def test_descriptions_scale_com_and_inertia_not_mass(wam):
+    for name, scale in DESCRIPTIONS.items():
+        p = description_parameters(wam, name).reshape(-1, 10)
+        perturbed = perturbed_robot(wam, scale)
+        for link, nominal, row in zip(perturbed.links, wam.links, p):
+            assert link.mass == nominal.mass == row[0]
+            np.testing.assert_allclose(link.com, np.multiply(nominal.com, 1.0 + scale), rtol=1e-15)
+            np.testing.assert_allclose(link.inertia, np.multiply(nominal.inertia, 1.0 + scale), rtol=1e-15)
+            np.testing.assert_allclose(row, link.standard_parameters(), rtol=0, atol=0)
+    np.testing.assert_array_equal(description_parameters(wam, "D0"), wam.standard_parameters())
+
+
+def test_bad_experiment_is_a_clear_error():
+    with pytest.raises(ValueError, match="trajectory: unknown value 'C'"):
+        Experiment("C")
+    with pytest.raises(ValueError, match="description: unknown value 'D4'"):
+        Experiment(description="D4")
+
+
+def test_tables_cover_every_thesis_row_once():
+    from wamrc.tables import TABLES, THESIS, experiments
+
+    jobs = experiments(60.0)
+    assert len(jobs) == len(set(jobs)) == 40  # (7 friction + 3 more descriptions) x 2 trajectories x RC/CT
+    for table in TABLES:
+        for joint in table.joints:
+            assert set(THESIS[table.number][joint]) == set(table.rows)
+        for row in table.rows:
+            for controller in ("rc", "ct"):
+                assert table.experiment(row, controller, 60.0) in jobs
+
+
+def test_case2_command_writes_metrics_and_figures(tmp_path):
+    from wamrc.__main__ import main
+
+    assert main(["case2", "--trajectory", "B", "--controller", "ct", "--duration", "0.5", "--out", str(tmp_path)]) == 0
+    folder = tmp_path / "B_ct_D0_d0=0_d1=0"
+    document = json.loads((folder / "metrics.json").read_text())
+    assert document["run"]["plant_steps"] == 5000 and len(document["metrics"]["e_0"]) == 7
+    assert {path.name for path in folder.glob("*.png")} == {"position.png", "error.png", "nu.png", "torque.png"}
+
+
+@pytest.mark.slow
+def test_tables_command_regenerates_tables_2_to_5(tmp_path):
+    from wamrc.__main__ import main
+
+    assert main(["tables", "--jobs", "2", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "tables.md").read_text().count("## Table") == 4
+    assert len(list((tmp_path / "figures").glob("fig*.png"))) == 21
+    assert "checks hold" in (tmp_path / "summary.md").read_text()

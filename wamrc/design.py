@@ -1,0 +1,280 @@
+"""LMI design of the repetitive controller's gains (thesis section 4.5.2, eqs. 141-167).
+
+The augmented state xbar = (q, q', x_rc) of one linearised joint obeys (eq. 146, r = 0)
+    xbar' = (Abar + Bbar Kbar) xbar(t) + Abar_d xbar(t - L).
+With eta = e^{beta t} xbar (eq. 151) and the Lyapunov-Krasovskii functional of eq. 147, the
+decay-rate / guaranteed-cost condition (153) becomes, after the congruence of eqs. 161-165
+(W = P^-1, S = P^-1 Q P^-1, Y = Kbar W), the LMI of eq. 166:
+
+    [ He{Abar W + Bbar Y} + 2 beta W + S   e^{beta L} Abar_d W   Y^T F^T   W E^T   ]
+    [ e^{beta L} W Abar_d^T                -S                    0         0       ]  < 0
+    [ F Y                                  0                     -lambda   0       ]
+    [ E W                                  0                     0         -lambda I]
+
+Errata (thesis-errata.md): the (1,1) block carries 2 beta W — from He{P(A + BK + beta I)} =
+He{PA + PBK} + 2 beta P — not the 2 beta I printed in eq. 160; the (2,2) block is -S, not the
+S printed in eq. 163. Both are implemented in their correct form here (`lmi_blocks`).
+
+Well-posedness (errata on eqs. 166-167). Every block is linear and homogeneous in
+(lambda, W, S, Y): scaling them all by t > 0 keeps the LMI and Kbar = Y W^-1, so "minimise
+lambda" (eq. 167) has infimum 0 and no minimiser; solvers stop at arbitrary, ill-conditioned
+points. What the LMI certifies (eq. 150) is J < lambda Xi(xbar(0)), and lambda P is the
+scale-free quantity. We therefore fix the scale by lambda = 1 and minimise the certified
+bound itself, averaged over initial states x0 with zero mean and covariance I and a zero
+history: E[lambda x0^T P x0] = trace(W^-1), written as the LMI [[Z, I], [I, W]] >= 0 with
+objective trace(Z). This is the guaranteed-cost design of Boyd et al. (1994, sec. 7.2.1),
+i.e. eq. 167 with its intended meaning (the smallest certified cost), not a new criterion.
+Why this normalisation: trace(W^-1) is strictly convex in W, so the optimal W is unique, and
+the cost is non-homogeneous, so the solution is attained and finite (W >= I, a bound on
+trace(W) or on the gains would each keep a linear objective with a possibly flat optimum and
+an arbitrary unit of W; here the only unit is the one of the cost bound, lambda = 1).
+
+Reduction of S (exact). Abar_d = wc e3 c^T with c = (-1, 0, 1) has rank one (only
+x_rc - x1 is delayed, eq. 138), so the (1,2) block of eq. 166 is e^{beta L} wc e3 v^T, v = W c.
+The Schur complement of the -S block adds e^{2 beta L} wc^2 (v^T S^-1 v) e3 e3^T, and
+S >= v v^T / (v^T S^-1 v) for every S > 0 (Cauchy-Schwarz). Hence eq. 166 holds for some S iff,
+with the scalar mu = v^T S^-1 v > 0,
+
+    [ He{Abar W + Bbar Y} + 2 beta W + e^{2 beta L} wc^2 mu e3 e3^T   W c   Y^T F^T   W E^T ]
+    [ c^T W                                                          -mu    0         0     ]  < 0
+    [ F Y                                                             0    -lambda    0     ]
+    [ E W                                                             0     0   -lambda I   ]
+
+(`reduced_lmi`), and S = v v^T / mu + delta I (small delta > 0) then satisfies eq. 166 itself;
+the certificate reports eq. 166 evaluated at that S (`lmi_blocks`). The thesis' 3x3 S is
+rank-one at the optimum (two eigenvalues pinned at the margin), which makes the full problem
+degenerate: Clarabel stalls ("almost solved") and the gains drift by 1e-2 between tolerances.
+
+Numerics. Velocities are ~ wc times the positions, so W is badly scaled in (q, q', x_rc); the
+LMI is solved in the coordinates xbar = T xt, T = diag(1, wc, 1) (an exact congruence, so the
+feasible gains are unchanged). The strict inequalities are imposed as <= -MARGIN I in those
+coordinates, MARGIN = 1e-7 relative to the unit blocks -lambda = -1. The gains are then
+checked independently (wamrc.stability): the continuous decay rate must reach beta and the
+sampled 1 kHz loop must be stable, otherwise `DesignError`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import cvxpy as cp
+import numpy as np
+
+from wamrc.gains import RepetitiveGains
+from wamrc.stability import LoopSpec, StabilityCheckError, StabilityReport, check_gains as _check
+
+MARGIN = 1e-7
+"""Strictness margin of the LMIs (eq. 166 <= -MARGIN I, S >= MARGIN I), scaled coordinates."""
+
+
+class DesignError(ValueError):
+    """The gain design cannot proceed or its result is rejected (names the input and why)."""
+
+
+@dataclass(frozen=True)
+class DesignSpec:
+    """Inputs of the design (thesis section 5.2 defaults).
+
+    loop: wc = 10 wf = 20 pi rad/s, L from eq. 139 for L_Ref = 1 s, Ts = 1 ms;
+    beta: required decay rate [1/s] (eq. 151); state_weight: diagonal of E (eq. 168);
+    input_weight: F (eq. 159); solver: "CLARABEL" (default) or "SCS".
+    """
+
+    loop: LoopSpec = field(default_factory=LoopSpec.from_period)
+    beta: float = 0.1
+    state_weight: tuple[float, float, float] = (0.0, 0.0, 10.0)
+    input_weight: float = 1e-4
+    solver: str = "CLARABEL"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.beta, (int, float)) or not math.isfinite(self.beta) or self.beta < 0:
+            raise DesignError(f"beta: {self.beta!r} must be a finite number >= 0")
+        if len(self.state_weight) != 3 or not all(
+                isinstance(v, (int, float)) and math.isfinite(v) and v >= 0
+                for v in self.state_weight):
+            raise DesignError(
+                f"state_weight: {self.state_weight!r} must be 3 finite numbers >= 0 (diag of E)")
+        if (not isinstance(self.input_weight, (int, float)) or not math.isfinite(self.input_weight)
+                or self.input_weight <= 0):
+            raise DesignError(f"input_weight: {self.input_weight!r} must be a finite number > 0")
+        if self.solver not in SOLVER_SETTINGS:
+            raise DesignError(f"solver: {self.solver!r} is not one of {sorted(SOLVER_SETTINGS)}")
+        if self.beta * self.loop.delay > 50.0:
+            raise DesignError(
+                f"beta: beta L = {self.beta * self.loop.delay:.3g} makes e^(beta L) overflow the "
+                "LMI's scaling; no controller reaches such a decay rate with this delay")
+
+
+SOLVER_SETTINGS: dict[str, dict[str, float | int]] = {
+    "CLARABEL": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "max_iter": 500},
+    "SCS": {"eps_abs": 1e-11, "eps_rel": 1e-11, "max_iters": 2_000_000, "acceleration_lookback": 20},
+}
+"""Tight tolerances: the gains must agree to 1e-6 between repeated solves and solvers."""
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """The optimal LMI variables in the original coordinates and their margins.
+
+    lmi_max_eigenvalue: largest eigenvalue of eq. 166 (< 0); w_min_eigenvalue,
+    s_min_eigenvalue: smallest eigenvalues of W and S (> 0); w_condition, s_condition: their
+    condition numbers; cost_bound: trace(P) = the certified E[J] (lambda = 1).
+    P = W^-1 and Q = P S P are the matrices of the functional (147).
+    """
+
+    W: np.ndarray
+    S: np.ndarray
+    Y: np.ndarray
+    P: np.ndarray
+    Q: np.ndarray
+    kbar: tuple[float, float, float]
+    cost_bound: float
+    lmi_max_eigenvalue: float
+    w_min_eigenvalue: float
+    s_min_eigenvalue: float
+    w_condition: float
+    s_condition: float
+
+
+@dataclass(frozen=True)
+class Design:
+    """Result of `design_gains`: gains, certificate, solver status, independent checks."""
+
+    spec: DesignSpec
+    gains: RepetitiveGains
+    certificate: Certificate
+    status: str
+    solver: str
+    solve_seconds: float
+    stability: StabilityReport
+
+
+def lmi_blocks(a_bar: np.ndarray, a_bar_d: np.ndarray, b_bar: np.ndarray, e: np.ndarray,
+               f: np.ndarray, beta: float, delay: float, w, s, y, lam, identity, zeros):
+    """The 4x4 block matrix of eq. 166 (errata: 2 beta W in (1,1), -S in (2,2)).
+
+    Works on numpy arrays and on cvxpy expressions: `identity(n)`, `zeros(r, c)` build the
+    constant blocks, `lam` is the scalar lambda."""
+    growth = math.exp(beta * delay)
+    n, m = a_bar.shape[0], b_bar.shape[1]
+    ne = e.shape[0]
+    closed = a_bar @ w + b_bar @ y
+    return [
+        [closed + closed.T + 2.0 * beta * w + s, growth * (a_bar_d @ w), y.T @ f.T, w @ e.T],
+        [growth * (w @ a_bar_d.T), -s, zeros(n, m), zeros(n, ne)],
+        [f @ y, zeros(m, n), -lam * identity(m), zeros(m, ne)],
+        [e @ w, zeros(ne, n), zeros(ne, m), -lam * identity(ne)],
+    ]
+
+
+def reduced_lmi(a_bar: np.ndarray, b_bar: np.ndarray, c: np.ndarray, e3: np.ndarray,
+                e: np.ndarray, f: np.ndarray, beta: float, delay: float, wc: float, w, y, mu):
+    """The block matrix of eq. 166 with S eliminated (module doc), lambda = 1; numpy or cvxpy."""
+    closed = a_bar @ w + b_bar @ y
+    delayed = math.exp(2.0 * beta * delay) * wc * wc * (e3 @ e3.T)
+    ne = e.shape[0]
+    return [
+        [closed + closed.T + 2.0 * beta * w + mu * delayed, w @ c, y.T @ f.T, w @ e.T],
+        [c.T @ w, -mu * np.eye(1), np.zeros((1, 1)), np.zeros((1, ne))],
+        [f @ y, np.zeros((1, 1)), -np.eye(1), np.zeros((1, ne))],
+        [e @ w, np.zeros((ne, 1)), np.zeros((ne, 1)), -np.eye(ne)],
+    ]
+
+
+def design_gains(spec: DesignSpec | None = None) -> Design:
+    """Solve the well-posed form of eqs. 166-167 (module doc) and check the gains.
+
+    minimise trace(Z) over W, Y, mu, Z subject to the reduced eq. 166 (lambda = 1)
+    <= -MARGIN I and [[Z, I], [I, W]] >= 0, i.e. the smallest certified E[J] = trace(P).
+    Gains from Kbar = Y W^-1 via RepetitiveGains.from_kbar (KP = Kbar1 + Kbar3, KD = Kbar2,
+    Krc = Kbar3). Raises DesignError if the LMI is infeasible for the inputs (e.g. beta too
+    large), the solver fails, or the gains fail the independent checks (decay rate < beta, or
+    the sampled 1 kHz loop unstable).
+    """
+    spec = spec or DesignSpec()
+    loop = spec.loop
+    a_bar, a_bar_d, b_bar = loop.augmented_matrices()
+    e = np.diag(np.asarray(spec.state_weight, dtype=float))
+    f = np.array([[float(spec.input_weight)]])
+    c = np.array([[-1.0], [0.0], [1.0]])
+    e3 = np.array([[0.0], [0.0], [1.0]])
+    scaling = np.diag([1.0, loop.wc, 1.0])
+    inverse = np.linalg.inv(scaling)
+
+    w = cp.Variable((3, 3), symmetric=True, name="W")
+    y = cp.Variable((1, 3), name="Y")
+    mu = cp.Variable(name="mu")
+    z = cp.Variable((3, 3), symmetric=True, name="Z")
+    blocks = reduced_lmi(inverse @ a_bar @ scaling, inverse @ b_bar, scaling.T @ c,
+                         inverse @ e3, e @ scaling, f, spec.beta, loop.delay, loop.wc, w, y,
+                         mu)
+    lmi = cp.bmat(blocks)
+    size = lmi.shape[0]
+    bound = cp.bmat([[z, inverse.T], [inverse, w]])
+    constraints = [(lmi + lmi.T) / 2.0 << -MARGIN * np.eye(size), (bound + bound.T) / 2.0 >> 0]
+    problem = cp.Problem(cp.Minimize(cp.trace(z)), constraints)
+    started = time.perf_counter()
+    try:
+        problem.solve(solver=spec.solver, **SOLVER_SETTINGS[spec.solver])
+    except cp.error.SolverError as error:
+        raise DesignError(f"solver: {spec.solver} failed on the LMI of eq. 166 ({error})") from error
+    solve_seconds = time.perf_counter() - started
+    status = problem.status
+    if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        raise DesignError(
+            f"beta: the LMI of eq. 166 is infeasible for beta = {spec.beta}, wc = {loop.wc:.6g}, "
+            f"L = {loop.delay:.6g} (solver {spec.solver}: {status}); lower beta")
+    if status != cp.OPTIMAL:
+        raise DesignError(f"solver: {spec.solver} returned status {status!r} for the LMI of eq. 166")
+
+    w_scaled = (w.value + w.value.T) / 2.0
+    v = w_scaled @ (scaling.T @ c)
+    s_scaled = v @ v.T / float(mu.value) + 0.5 * MARGIN * np.eye(3)
+    certificate = _certificate(scaling @ w_scaled @ scaling.T, scaling @ s_scaled @ scaling.T,
+                               y.value @ scaling.T, spec, a_bar, a_bar_d, b_bar, e, f)
+    gains = RepetitiveGains.from_kbar(certificate.kbar)
+    try:
+        report = _check(gains, loop, spec.beta)
+    except StabilityCheckError as error:
+        raise DesignError(f"gains: the designed gains could not be checked ({error})") from error
+    if not report.meets_decay:
+        raise DesignError(
+            f"beta: the designed gains decay at {report.decay_rate:.6g} 1/s < beta = {spec.beta} "
+            f"(rightmost root {report.rightmost_roots[0]:.6g}); the LMI certificate is not valid")
+    if not report.sampled_stable:
+        raise DesignError(
+            f"sample_time: the designed gains {gains} are stable in continuous time but the "
+            f"sampled loop at Ts = {loop.sample_time} s is unstable (spectral radius "
+            f"{report.sampled_radius:.9f}); lower wc or the gains' cost (input_weight up)")
+    return Design(spec=spec, gains=gains, certificate=certificate, status=status,
+                  solver=spec.solver, solve_seconds=solve_seconds, stability=report)
+
+
+def _certificate(w, s, y, spec: DesignSpec, a_bar, a_bar_d, b_bar, e, f) -> Certificate:
+    """Margins of eq. 166 itself (full S, errata form) at the solution, original coordinates."""
+    w = (w + w.T) / 2.0
+    s = (s + s.T) / 2.0
+    p = np.linalg.inv(w)
+    p = (p + p.T) / 2.0
+    kbar = np.linalg.solve(w, y.ravel())  # Kbar = Y W^-1 with W symmetric
+    blocks = lmi_blocks(a_bar, a_bar_d, b_bar, e, f, spec.beta, spec.loop.delay, w, s, y, 1.0,
+                        np.eye, lambda r, c: np.zeros((r, c)))
+    lmi = np.block(blocks)
+    w_eigenvalues = np.linalg.eigvalsh(w)
+    s_eigenvalues = np.linalg.eigvalsh(s)
+    return Certificate(
+        W=w, S=s, Y=y, P=p, Q=p @ s @ p, kbar=tuple(float(k) for k in kbar),
+        cost_bound=float(np.trace(p)),
+        lmi_max_eigenvalue=float(np.linalg.eigvalsh((lmi + lmi.T) / 2.0).max()),
+        w_min_eigenvalue=float(w_eigenvalues[0]), s_min_eigenvalue=float(s_eigenvalues[0]),
+        w_condition=float(w_eigenvalues[-1] / w_eigenvalues[0]),
+        s_condition=float(s_eigenvalues[-1] / s_eigenvalues[0]))
+
+
+def check_gains(gains: RepetitiveGains, spec: DesignSpec | None = None) -> StabilityReport:
+    """The independent checks of wamrc.stability for given gains (e.g. THESIS_GAINS), against
+    the spec's loop and decay rate beta."""
+    spec = spec or DesignSpec()
+    return _check(gains, spec.loop, spec.beta)

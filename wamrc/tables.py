@@ -1,0 +1,416 @@
+"""`python -m wamrc tables`: Case 2's Tables 2-5 and Figs. 14-34 (thesis section 5.5), rerun on
+the MuJoCo plant, each number printed beside the thesis' own, and a summary of which of the
+thesis' conclusions hold here.
+
+Tables (metrics of Table 1: int |e_i| dt and int |u_i| dt over [17, 60] s and [0, 60] s):
+- Table 2: trajectory A, joint 2, D0, the 7 friction rows (d0, d1);
+- Table 3: trajectory A, joint 2, no friction, descriptions D0-D3;
+- Table 4: trajectory B, joints 1-3, D0, the 7 friction rows;
+- Table 5: trajectory B, joints 1-3, no friction, descriptions D0-D3.
+That is 20 distinct experiments per controller (the D0 / no-friction run is shared), run in
+parallel worker processes. The thesis' plant was Gazebo/ODE with a KDL linearisation, ours is
+MuJoCo with the generated model, so the numbers are compared for their conclusions only
+(errata: Tables 4 and 5 even disagree with each other on the shared run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import multiprocessing
+import os
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from gen.robot import load
+from wamrc.case2 import SIGNALS, SIMULATION_OPTIONS, STEADY_STATE_FROM, Experiment, Rollout, run
+from wamrc.figures import COLORS, label_axes, new_figure, save_figure
+from wamrc.linearization import load_dynamics
+from wamrc.plant import PlantOptions
+from wamrc.progress import Progress
+
+FRICTION_ROWS = ((0.0, 0.0), (0.0, 0.01), (0.0, 0.1), (0.01, 0.0), (0.01, 0.01), (0.1, 0.0), (0.1, 0.1))
+DESCRIPTION_ROWS = ("D0", "D1", "D2", "D3")
+COLUMNS = (("e", 17.0), ("u", 17.0), ("e", 0.0), ("u", 0.0))
+COLUMN_TITLES = {("e", 17.0): "∫17-60 abs(e)", ("u", 17.0): "∫17-60 abs(u)", ("e", 0.0): "∫0-60 abs(e)",
+                 ("u", 0.0): "∫0-60 abs(u)"}
+FIGURE_JOINTS = (0, 1, 2)
+"""Joints whose signals are kept for the figures (the thesis plots joints 1-3)."""
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    number: int
+    trajectory: str
+    joints: tuple[int, ...]  # 1-based
+    rows: tuple  # friction pairs or description names
+    caption: str
+
+    def experiment(self, row, controller: str, duration: float) -> Experiment:
+        if isinstance(row, str):
+            return Experiment(self.trajectory, controller, row, (0.0, 0.0), duration)
+        return Experiment(self.trajectory, controller, "D0", row, duration)
+
+
+TABLES = (
+    TableSpec(2, "A", (2,), FRICTION_ROWS, "trajectory A, friction (model-structure error), D0"),
+    TableSpec(3, "A", (2,), DESCRIPTION_ROWS, "trajectory A, parametric error, no friction"),
+    TableSpec(4, "B", (1, 2, 3), FRICTION_ROWS, "trajectory B, friction (model-structure error), D0"),
+    TableSpec(5, "B", (1, 2, 3), DESCRIPTION_ROWS, "trajectory B, parametric error, no friction"),
+)
+
+# The thesis' values, transcribed: THESIS[table][joint][row] = (e17 RC, e17 CT, u17 RC, u17 CT,
+# e0 RC, e0 CT, u0 RC, u0 CT).
+_A_FRICTION = {
+    (0.0, 0.0): (0.0026, 0.0804, 324.86, 322.33, 0.0043, 0.0965, 347.36, 344.67),
+    (0.0, 0.01): (0.0026, 0.2197, 324.90, 316.33, 0.0043, 0.2779, 347.39, 338.28),
+    (0.0, 0.1): (0.0026, 0.2696, 325.32, 314.76, 0.0043, 0.3288, 347.76, 336.55),
+    (0.01, 0.0): (0.0026, 0.2228, 324.92, 316.22, 0.0043, 0.2811, 347.40, 338.17),
+    (0.01, 0.01): (0.0026, 0.2284, 324.96, 316.04, 0.0043, 0.2868, 347.44, 337.97),
+    (0.1, 0.0): (0.0026, 0.3009, 325.55, 313.82, 0.0043, 0.3606, 347.96, 335.52),
+    (0.1, 0.1): (0.0026, 0.3553, 326.18, 312.28, 0.0043, 0.4160, 348.53, 335.80),
+}
+_A_DESCRIPTIONS = {
+    "D0": (0.0026, 0.0804, 324.86, 322.33, 0.0043, 0.0965, 347.36, 344.67),
+    "D1": (0.0026, 0.0833, 324.17, 321.81, 0.0044, 0.1123, 349.66, 347.02),
+    "D2": (0.0026, 0.0924, 323.72, 321.61, 0.0045, 0.1355, 352.45, 349.81),
+    "D3": (0.0026, 0.1211, 324.14, 322.82, 0.0045, 0.1841, 357.62, 355.12),
+}
+_B_FRICTION = {
+    1: {
+        (0.0, 0.0): (0.0004, 0.6612, 53.45, 74.47, 0.0007, 0.6933, 56.69, 78.54),
+        (0.0, 0.01): (0.0004, 0.6635, 53.92, 74.77, 0.0007, 0.6958, 57.19, 78.85),
+        (0.0, 0.1): (0.0005, 0.6783, 58.13, 76.90, 0.0007, 0.7120, 61.64, 81.17),
+        (0.01, 0.0): (0.0004, 0.6642, 54.16, 74.88, 0.0007, 0.6965, 57.45, 78.98),
+        (0.01, 0.01): (0.0004, 0.6651, 54.63, 75.06, 0.0007, 0.6976, 57.94, 79.18),
+        (0.1, 0.0): (0.0005, 0.6866, 60.59, 78.17, 0.0008, 0.7212, 64.25, 82.56),
+        (0.1, 0.1): (0.0005, 0.7055, 65.27, 80.73, 0.0008, 0.7417, 69.20, 85.33),
+    },
+    2: {
+        (0.0, 0.0): (0.0028, 0.4022, 347.07, 336.83, 0.0046, 0.4690, 370.91, 360.02),
+        (0.0, 0.01): (0.0028, 0.4076, 347.31, 336.74, 0.0046, 0.4745, 371.16, 359.92),
+        (0.0, 0.1): (0.0028, 0.4560, 349.51, 335.94, 0.0046, 0.5240, 373.41, 359.02),
+        (0.01, 0.0): (0.0028, 0.4106, 347.43, 336.68, 0.0046, 0.4776, 371.28, 359.86),
+        (0.01, 0.01): (0.0028, 0.4159, 347.67, 336.58, 0.0046, 0.4830, 371.53, 359.74),
+        (0.1, 0.0): (0.0028, 0.4869, 350.77, 335.49, 0.0046, 0.5555, 374.71, 358.52),
+        (0.1, 0.1): (0.0028, 0.5419, 353.36, 334.88, 0.0046, 0.6116, 377.36, 357.81),
+    },
+    3: {
+        (0.0, 0.0): (0.0029, 5.4007, 360.22, 439.97, 0.0045, 5.7141, 382.80, 466.22),
+        (0.0, 0.01): (0.0029, 5.3959, 360.70, 439.73, 0.0045, 5.7089, 383.31, 465.97),
+        (0.0, 0.1): (0.0029, 5.3478, 365.40, 436.64, 0.0046, 5.6575, 388.25, 462.82),
+        (0.01, 0.0): (0.0029, 5.3927, 361.04, 439.52, 0.0045, 5.7055, 383.67, 465.75),
+        (0.01, 0.01): (0.0029, 5.3868, 361.54, 439.03, 0.0045, 5.6992, 384.19, 465.25),
+        (0.1, 0.0): (0.0030, 5.3196, 369.03, 435.08, 0.0046, 5.6273, 392.09, 461.27),
+        (0.1, 0.1): (0.0030, 5.2718, 375.20, 432.90, 0.0047, 5.5760, 398.58, 459.09),
+    },
+}
+_B_DESCRIPTIONS = {
+    1: {
+        "D0": (0.0004, 0.5570, 48.58, 60.82, 0.0007, 0.6799, 55.27, 72.31),
+        "D1": (0.0004, 0.5425, 46.18, 62.61, 0.0008, 0.6933, 56.88, 75.62),
+        "D2": (0.0004, 0.6114, 51.81, 70.81, 0.0008, 0.7061, 59.00, 78.78),
+        "D3": (0.0004, 0.6612, 53.45, 74.33, 0.0010, 0.7750, 63.69, 78.54),
+    },
+    2: {
+        "D0": (0.0029, 0.3591, 338.29, 343.77, 0.0046, 0.6255, 371.07, 378.31),
+        "D1": (0.0029, 0.3448, 340.17, 339.62, 0.0046, 0.5208, 369.34, 369.21),
+        "D2": (0.0029, 0.3669, 343.57, 339.07, 0.0047, 0.4845, 370.05, 365.38),
+        "D3": (0.0029, 0.4022, 347.07, 336.83, 0.0047, 0.4690, 370.91, 360.02),
+    },
+    3: {
+        "D0": (0.0029, 4.7297, 272.54, 335.33, 0.0044, 5.5503, 325.25, 391.15),
+        "D1": (0.0029, 4.9094, 293.85, 367.81, 0.0044, 5.5278, 333.86, 410.56),
+        "D2": (0.0030, 5.1218, 326.40, 401.61, 0.0045, 5.6097, 359.35, 437.60),
+        "D3": (0.0030, 5.4007, 360.83, 439.82, 0.0045, 5.7141, 382.80, 466.22),
+    },
+}
+THESIS = {2: {2: _A_FRICTION}, 3: {2: _A_DESCRIPTIONS}, 4: _B_FRICTION, 5: _B_DESCRIPTIONS}
+
+# Figs. 14-34: (first figure number, trajectory, description, friction, signals, joints 1-based)
+FIGURES = (
+    (14, "A", "D0", (0.0, 0.0), ("position", "error", "nu", "torque"), (2,)),
+    (18, "A", "D0", (0.1, 0.1), ("position", "error", "nu", "torque"), (2,)),
+    (22, "A", "D3", (0.0, 0.0), ("position", "error", "nu", "torque"), (2,)),
+    (26, "B", "D0", (0.0, 0.0), ("error",), (1, 2, 3)),
+    (29, "B", "D0", (0.1, 0.1), ("error",), (1, 2, 3)),
+    (32, "B", "D3", (0.0, 0.0), ("error",), (1, 2, 3)),
+)
+
+
+def experiments(duration: float) -> list[Experiment]:
+    """Every distinct experiment of Tables 2-5, both controllers, in a fixed order."""
+    unique: dict[Experiment, None] = {}
+    for table in TABLES:
+        for row in table.rows:
+            for controller in ("rc", "ct"):
+                unique[table.experiment(row, controller, duration)] = None
+    return list(unique)
+
+
+def _figure_experiment(experiment: Experiment) -> bool:
+    return any((experiment.trajectory, experiment.description, experiment.friction) == (t, d, f)
+               for _, t, d, f, _, _ in FIGURES)
+
+
+@dataclass
+class Result:
+    """What a worker sends back: metrics per joint and, for figure runs, joints 1-3 signals."""
+
+    experiment: Experiment
+    metrics: dict[str, list[float]]
+    wall_time: float
+    samples_at_joint_limits: int
+    rollout: Rollout | None
+
+
+def _run_one(job: tuple[Experiment, PlantOptions, str | None]) -> Result:
+    experiment, options, generated = job
+    robot = load("wam7")
+    rollout = run(experiment, robot, plant_options=options, dynamics=load_dynamics(robot, generated))
+    kept = None
+    if _figure_experiment(experiment):
+        columns = list(FIGURE_JOINTS)
+        kept = replace(rollout, reference=rollout.reference[:, columns], q=rollout.q[:, columns],
+                       qd=rollout.qd[:, columns], nu=rollout.nu[:, columns], tau=rollout.tau[:, columns])
+    return Result(experiment, rollout.metrics(), rollout.wall_time,
+                  rollout.info["samples_at_joint_limits"], kept)
+
+
+def run_all(jobs: list[Experiment], options: PlantOptions, generated: str | None, processes: int,
+            label: str) -> dict[Experiment, Result]:
+    """Run `jobs` on `processes` worker processes (1: in this process), with a progress bar."""
+    work = [(experiment, options, generated) for experiment in jobs]
+    results = {}
+    with Progress(total=len(work), label=label) as progress:
+        if processes == 1:
+            for item in work:
+                result = _run_one(item)
+                results[result.experiment] = result
+                progress.advance()
+        else:
+            with multiprocessing.get_context("spawn").Pool(processes) as pool:
+                for result in pool.imap_unordered(_run_one, work):
+                    results[result.experiment] = result
+                    progress.advance()
+    return results
+
+
+def ours(results: dict[Experiment, Result], table: TableSpec, joint: int, row, duration: float) -> tuple[float, ...]:
+    """Our 8 numbers of one table row, in the thesis' column order."""
+    values = []
+    for quantity, start in COLUMNS:
+        for controller in ("rc", "ct"):
+            metrics = results[table.experiment(row, controller, duration)].metrics
+            values.append(metrics[f"{quantity}_{start:g}"][joint - 1])
+    return tuple(values)
+
+
+def _row_label(row) -> str:
+    return row if isinstance(row, str) else f"{row[0]:g}, {row[1]:g}"
+
+
+def _number(value: float, quantity: str) -> str:
+    return f"{value:.4f}" if quantity == "e" else f"{value:.2f}"
+
+
+def markdown_tables(results: dict[Experiment, Result], duration: float) -> str:
+    lines = ["# Case 2: Tables 2-5 on the MuJoCo plant", "",
+             "Each cell: **ours** / thesis; ∫a-b abs(x) is the integral of abs(x) dt from a s to b s "
+             "(b = the run's duration). e in rad s, u (= nu) in rad/s. "
+             f"Plant: MuJoCo, {describe_plant(SIMULATION_OPTIONS)}.", ""]
+    for table in TABLES:
+        lines += [f"## Table {table.number}: {table.caption}", ""]
+        first = "description" if isinstance(table.rows[0], str) else "d0, d1"
+        for joint in table.joints:
+            lines += [f"Joint {joint}:", ""]
+            header = [first] + [f"{COLUMN_TITLES[c]} {controller}" for c in COLUMNS for controller in ("RC", "CT")]
+            lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+            for row in table.rows:
+                mine = ours(results, table, joint, row, duration)
+                thesis = THESIS[table.number][joint][row]
+                cells = [f"**{_number(m, COLUMNS[i // 2][0])}** / {_number(t, COLUMNS[i // 2][0])}"
+                         for i, (m, t) in enumerate(zip(mine, thesis))]
+                lines.append(f"| {_row_label(row)} | " + " | ".join(cells) + " |")
+            lines.append("")
+    return "\n".join(lines)
+
+
+def describe_plant(options: PlantOptions) -> str:
+    return f"{options.integrator} integrator, {options.timestep * 1e6:g} us step, controller every 1 ms"
+
+
+def write_csv(path: Path, results: dict[Experiment, Result], duration: float) -> None:
+    with path.open("w", newline="") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(["table", "trajectory", "joint", "row", "quantity", "window_s", "controller", "ours", "thesis"])
+        for table in TABLES:
+            for joint in table.joints:
+                for row in table.rows:
+                    mine = ours(results, table, joint, row, duration)
+                    thesis = THESIS[table.number][joint][row]
+                    for i, (m, t) in enumerate(zip(mine, thesis)):
+                        quantity, start = COLUMNS[i // 2]
+                        writer.writerow([table.number, table.trajectory, joint, _row_label(row), quantity,
+                                         f"{start:g}-{duration:g}", ("RC", "CT")[i % 2], f"{m:.6g}", t])
+
+
+@dataclass
+class Check:
+    claim: str
+    holds: bool
+    evidence: str
+
+
+def conclusions(results: dict[Experiment, Result], duration: float) -> list[Check]:
+    """The thesis' conclusions (sections 5.5.3-5.5.7), tested on our numbers."""
+    def e17(table: TableSpec, joint: int, row, controller: str) -> float:
+        return results[table.experiment(row, controller, duration)].metrics["e_17"][joint - 1]
+
+    def u0(table: TableSpec, joint: int, row, controller: str) -> float:
+        return results[table.experiment(row, controller, duration)].metrics["u_0"][joint - 1]
+
+    checks = []
+    for table in TABLES:
+        kind = "friction" if table.number in (2, 4) else "parametric error"
+        for joint in table.joints:
+            rc = np.array([e17(table, joint, row, "rc") for row in table.rows])
+            ct = np.array([e17(table, joint, row, "ct") for row in table.rows])
+            where = f"Table {table.number}, joint {joint}"
+            rc_spread, ct_spread = rc.max() / rc.min(), ct.max() / ct.min()
+            checks.append(Check(
+                f"{where}: RC's steady-state error is insensitive to {kind} (max/min over the rows < 1.5)",
+                bool(rc_spread < 1.5),
+                f"RC ∫17-60 abs(e) from {rc.min():.4g} to {rc.max():.4g} (max/min {rc_spread:.2f}); "
+                f"CT from {ct.min():.4g} to {ct.max():.4g} (max/min {ct_spread:.2f})"))
+            grows = ct[-1] > 1.2 * ct[0]
+            checks.append(Check(
+                f"{where}: CT's steady-state error grows with {kind} (last row > 1.2 x first row)",
+                bool(grows), f"CT ∫17-60 abs(e) {ct[0]:.4g} ({_row_label(table.rows[0])}) -> "
+                             f"{ct[-1]:.4g} ({_row_label(table.rows[-1])})"))
+            ratio = ct / rc
+            checks.append(Check(
+                f"{where}: RC's steady-state error is below CT's in every row",
+                bool((rc < ct).all()), f"CT/RC of ∫17-60 abs(e) from {ratio.min():.3g} to {ratio.max():.3g}"))
+            effort = np.array([u0(table, joint, row, "rc") / u0(table, joint, row, "ct") for row in table.rows])
+            checks.append(Check(
+                f"{where}: similar control effort (RC/CT of ∫0-60 abs(u) within 0.9-1.1)",
+                bool(((effort > 0.9) & (effort < 1.1)).all()),
+                f"RC/CT of ∫0-60 abs(u) from {effort.min():.3f} to {effort.max():.3f}"))
+    a, b = TABLES[0], TABLES[2]
+    ct_a, ct_b = e17(a, 2, (0.0, 0.0), "ct"), e17(b, 2, (0.0, 0.0), "ct")
+    checks.append(Check("CT's joint-2 error is larger on trajectory B (joints 2 and 3 periodic) than on A",
+                        bool(ct_b > ct_a), f"CT ∫17-60 abs(e2): A {ct_a:.4g}, B {ct_b:.4g}"))
+    limits = {e.name: r.samples_at_joint_limits for e, r in results.items() if r.samples_at_joint_limits}
+    checks.append(Check("No run reaches a joint limit (the thesis chose references far from them)",
+                        not limits, "runs at a limit (samples): " + (", ".join(f"{k} ({v})" for k, v in limits.items())
+                                                                       or "none")))
+    return checks
+
+
+def summary_markdown(checks: list[Check], results: dict[Experiment, Result], integrator_check: str) -> str:
+    held = sum(check.holds for check in checks)
+    walls = [r.wall_time for r in results.values()]
+    lines = ["# Case 2: which of the thesis' conclusions hold on the MuJoCo plant", "",
+             f"{held} of {len(checks)} checks hold. Rollouts: {len(results)}, each 60,000 controller samples "
+             f"and 600,000 plant steps; wall time per rollout {min(walls):.2f}-{max(walls):.2f} s "
+             "(in parallel workers).", "",
+             "Differences from the thesis' setup that matter when reading the numbers: the plant is the "
+             "generated model itself (MuJoCo agrees with it to 1e-15), so CT with D0 and no friction is "
+             "limited only by the 1 ms zero-order hold, where the thesis' Gazebo/ODE plant and KDL "
+             "linearisation disagreed; friction is exactly eq. 169 on every joint with the WAM's transmission "
+             "ratios.", "", "| holds | claim | evidence |", "|---|---|---|"]
+    for check in checks:
+        lines.append(f"| {'yes' if check.holds else '**no**'} | {check.claim} | {check.evidence} |")
+    lines += ["", "## Integrator check", "", integrator_check, ""]
+    return "\n".join(lines)
+
+
+def integrator_check(results: dict[Experiment, Result], duration: float, generated: str | None,
+                     processes: int) -> str:
+    """Rerun Table 3's D0 and D3 rows with RK4 at the same 100 us step and compare."""
+    table = TABLES[1]
+    jobs = [table.experiment(row, controller, duration) for row in ("D0", "D3") for controller in ("rc", "ct")]
+    rk4 = run_all(jobs, replace(SIMULATION_OPTIONS, integrator="RK4"), generated, processes, "tables: RK4 check")
+    lines = ["Table 3 rows D0 and D3 (joint 2) rerun with RK4 at the same 100 us step "
+             f"(the default plant uses {SIMULATION_OPTIONS.integrator}):", "",
+             "| experiment | column | default | RK4 | relative difference |", "|---|---|---|---|---|"]
+    for experiment in jobs:
+        for quantity, start in COLUMNS:
+            key = f"{quantity}_{start:g}"
+            default, accurate = results[experiment].metrics[key][1], rk4[experiment].metrics[key][1]
+            lines.append(f"| {experiment.name} | {COLUMN_TITLES[(quantity, start)]} | {default:.6g} | {accurate:.6g} | "
+                         f"{abs(default - accurate) / abs(accurate):.2e} |")
+    return "\n".join(lines)
+
+
+def plot_figures(results: dict[Experiment, Result], out_dir: Path) -> list[Path]:
+    """Figs. 14-34 as PNG: RC and CT of one experiment per figure, full run and last 3 s."""
+    paths = []
+    for first, trajectory, description, friction, signals, joints in FIGURES:
+        number = first
+        runs = {c.upper(): results[Experiment(trajectory, c, description, friction, _duration(results))].rollout
+                for c in ("rc", "ct")}
+        for joint in joints:
+            for signal in signals:
+                paths.append(_plot(runs, signal, joint, number, trajectory, description, friction, out_dir))
+                number += 1
+    return paths
+
+
+def _duration(results: dict[Experiment, Result]) -> float:
+    return next(iter(results)).duration
+
+
+def _plot(runs: dict[str, Rollout], signal: str, joint: int, number: int, trajectory: str,
+          description: str, friction: tuple[float, float], out_dir: Path) -> Path:
+    ylabel, extract = SIGNALS[signal]
+    column = FIGURE_JOINTS.index(joint - 1)
+    title = (f"Fig. {number}: trajectory {trajectory}, joint {joint}, {signal}; linearisation {description}, "
+             f"plant D0, d0 = {friction[0]:g}, d1 = {friction[1]:g} N m s/rad")
+    figure, axes = new_figure(rows=2, title=title, size=(10.0, 7.0), sharex=False)
+    any_run = next(iter(runs.values()))
+    tail = any_run.time >= any_run.time[-1] - 3.0
+    for ax, window, subtitle in ((axes[0], slice(None), "whole run"), (axes[1], tail, "last 3 s (steady state)")):
+        for label, rollout in runs.items():
+            ax.plot(rollout.time[window], extract(rollout)[window, column], color=COLORS[label],
+                    linewidth=0.8, label=label)
+        if signal == "position":
+            ax.plot(any_run.time[window], any_run.reference[window, column], color=COLORS["reference"],
+                    linewidth=0.8, linestyle="--", label="reference")
+        label_axes(ax, "time t [s]", ylabel.replace(" [", f" (joint {joint}) ["), title=subtitle)
+    return save_figure(figure, out_dir / f"fig{number}.png")
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--duration", type=float, default=60.0, help="simulated time per rollout [s] (default 60)")
+    parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                        help="worker processes (default %(default)s)")
+    parser.add_argument("--generated", default=None, metavar="DIR",
+                        help="folder of the generated run-time-parameter C (default generated/wam7_params)")
+    parser.add_argument("--no-integrator-check", action="store_true",
+                        help="skip rerunning Table 3's D0 and D3 rows with RK4")
+    parser.add_argument("--out", type=Path, default=Path("results/tables"), help="output folder")
+
+
+def main(args: argparse.Namespace) -> int:
+    if args.duration <= STEADY_STATE_FROM:
+        raise SystemExit(f"python -m wamrc tables: --duration must exceed {STEADY_STATE_FROM:g} s "
+                         f"(the steady-state columns start there), got {args.duration:g}")
+    if args.jobs < 1:
+        raise SystemExit(f"python -m wamrc tables: --jobs must be at least 1, got {args.jobs}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    results = run_all(experiments(args.duration), SIMULATION_OPTIONS, args.generated, args.jobs, "tables")
+    (args.out / "tables.md").write_text(markdown_tables(results, args.duration))
+    write_csv(args.out / "tables.csv", results, args.duration)
+    figures = plot_figures(results, args.out / "figures")
+    check_text = ("(skipped)" if args.no_integrator_check
+                  else integrator_check(results, args.duration, args.generated, args.jobs))
+    checks = conclusions(results, args.duration)
+    (args.out / "summary.md").write_text(summary_markdown(checks, results, check_text))
+    print((args.out / "tables.md").read_text())
+    print(f"{sum(c.holds for c in checks)} of {len(checks)} of the thesis' conclusions hold; "
+          f"wrote {args.out}/tables.md, tables.csv, summary.md and {len(figures)} figures")
+    return 0
