@@ -2,32 +2,39 @@
 dynamics code of a robot into DIR/NAME (default: the repository's generated/).
 
 Exit status: 0 written or up to date; 1 --check found stale, missing or extra files;
-2 bad robot file or bad arguments (one-line message on stderr, nothing written).
+2 bad robot file, bad arguments or an output folder that cannot be written (one-line message
+on stderr; the previous DIR/NAME, if any, is left as it was).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
-from gen.emit import check, emit
-from gen.model import build_model
+from gen.emit import MANIFEST, check, emit, file_names
+from gen.emit.c_code import describe_operations
+from gen.model import QUANTITIES, SymbolicModel, build_model
 from gen.robot import RobotFileError, load
 
 GENERATED_DIR = Path(__file__).resolve().parent.parent / "generated"
 
 
 def parser() -> argparse.ArgumentParser:
+    """The command line of `python -m gen`."""
     result = argparse.ArgumentParser(
         prog="python -m gen",
-        description="Generate C and CasADi dynamics (M, V, G, inverse dynamics) from a DH robot file.",
-        epilog="exit status: 0 written or up to date; 1 --check found differences; 2 bad robot file or arguments",
+        description="Generate C99 and CasADi code for the dynamics tau = M(q) qdd + V(q, qd) + G(q) of a robot "
+                    "described by a DH robot file: DIR/NAME/NAME_dynamics.{h,c}, one NAME_QUANTITY.casadi per "
+                    "quantity (mass_matrix, coriolis, gravity, inverse_dynamics) and manifest.json.",
+        epilog="exit status: 0 written or up to date; 1 --check found differences; "
+               "2 bad robot file, bad arguments or output folder not writable",
     )
     result.add_argument("robot", metavar="NAME|FILE", help="a shipped robot (gen/robots/NAME.toml) or a robot file path")
     result.add_argument(
         "--out", metavar="DIR", type=Path, default=GENERATED_DIR,
-        help="write DIR/NAME (default: the repository's generated/)",
+        help="write DIR/NAME, replacing it atomically (default: the repository's generated/)",
     )
     result.add_argument(
         "--check", action="store_true",
@@ -41,28 +48,53 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line; return the exit status (see the module docstring)."""
     args = parser().parse_args(argv)
     try:
         robot = load(args.robot)
     except RobotFileError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-
     model = build_model(robot, runtime_parameters=args.runtime_parameters)
-    if args.check:
-        problems = check(model, args.out)
-        for line in problems:
-            print(line, file=sys.stderr)
-        if problems:
-            command = ["python -m gen", args.robot] + (["--out", str(args.out)] if args.out != GENERATED_DIR else [])
-            command += ["--runtime-parameters"] if args.runtime_parameters else []
-            print(f"{args.out / model.name} is out of date: run {' '.join(command)}", file=sys.stderr)
-            return 1
-        print(f"{args.out / model.name} is up to date")
-        return 0
-    print(f"wrote {emit(model, args.out)}")
+    try:
+        return _check(model, args) if args.check else _write(model, args.out)
+    except OSError as error:
+        print(f"error: {error.filename or args.out}: {error.strerror or error}", file=sys.stderr)
+        return 2
+
+
+def _check(model: SymbolicModel, args: argparse.Namespace) -> int:
+    problems = check(model, args.out)
+    for line in problems:
+        print(line, file=sys.stderr)
+    if problems:
+        command = ["python -m gen", args.robot] + (["--out", str(args.out)] if args.out != GENERATED_DIR else [])
+        command += ["--runtime-parameters"] if args.runtime_parameters else []
+        print(f"{args.out / model.name} is out of date: run {' '.join(command)}", file=sys.stderr)
+        return 1
+    print(f"{args.out / model.name} is up to date")
     return 0
 
+
+def _write(model: SymbolicModel, out_dir: Path) -> int:
+    folder = emit(model, out_dir)
+    print(f"wrote {folder}")
+    for line in summary(folder, model.name):
+        print(f"  {line}")
+    return 0
+
+
+def summary(folder: Path, name: str) -> list[str]:
+    """One line per generated file: name, size and what it holds (for a .casadi file, the
+    operation counts of its Function, as recorded in the manifest)."""
+    operations = json.loads((folder / MANIFEST).read_text())["operations"]
+    contents = {f"{name}_dynamics.h": "C99 declarations", f"{name}_dynamics.c": "C99 definitions",
+                MANIFEST: "hashes and operation counts"}
+    for quantity in QUANTITIES:
+        contents[f"{name}_{quantity}.casadi"] = describe_operations(operations[quantity])
+    width = max(map(len, contents))
+    return [f"{file_name:<{width}} {(folder / file_name).stat().st_size:>7} bytes  {contents[file_name]}"
+            for file_name in file_names(name)]
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -12,18 +12,18 @@ from __future__ import annotations
 
 import casadi as ca
 
-OPERATION_NAMES = {getattr(ca, name): name[3:].lower() for name in dir(ca) if name.startswith("OP_")}
+OPERATION_NAMES = {getattr(ca, name): name[3:].lower() for name in dir(ca) if name.startswith("OP_")}  # OP_SIN -> "sin"
 NOT_OPERATIONS = {ca.OP_CONST, ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_PARAMETER}
 CATEGORY = {ca.OP_MUL: "mul", ca.OP_SQ: "mul", ca.OP_ADD: "add", ca.OP_SUB: "add", ca.OP_TWICE: "add",
             ca.OP_NEG: "neg"}
-MAIN = ("mul", "add", "neg", "div", "sin", "cos")
+ALWAYS_LISTED = ("mul", "add", "neg", "div", "sin", "cos")  # present even when zero
 
 
 def count_operations(function: ca.Function) -> dict[str, int]:
     """{"mul": ..., "add": ..., "neg": ..., "div": ..., "sin": ..., "cos": ..., other: ...}."""
     if not function.is_a("SXFunction"):
         raise TypeError(f"{function.name()}: operation counts need an SX Function, got {function.class_name()}")
-    counts = dict.fromkeys(MAIN, 0)
+    counts = dict.fromkeys(ALWAYS_LISTED, 0)
     for k in range(function.n_instructions()):
         op = function.instruction_id(k)
         if op in NOT_OPERATIONS:

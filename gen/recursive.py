@@ -20,12 +20,20 @@ constant transform Tx(a_j) Rx(alpha_j).
 Inertial parameters are the standard ones about the frame origin (m, first moment h = m c,
 inertia I about the origin), so no COM shifts appear. `base_parameters` regroups them
 (Khalil's grouping rules) so that most of them become exact zeros.
+
+Sources: W. Khalil and J.-F. Kleinfinger, "Minimum operations and minimum parameters of the
+dynamic models of tree structure robots", IEEE J. Robotics and Automation 3(6), 1987 (customised
+Newton-Euler, the matrix U = [wd]x + [w]x^2, the grouping rules); W. Khalil and E. Dombre,
+"Modeling, Identification and Control of Robots", 2002, ch. 9; R. Featherstone, "Rigid Body
+Dynamics Algorithms", 2008, sec. 6.2 (composite-rigid-body algorithm).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Any, Sequence
+
+import sympy as sp
 
 from gen.geometry import exact_cos_sin, joint_cos_sin
 from gen.robot import PARAMETERS_PER_LINK, Robot
@@ -39,22 +47,32 @@ ZERO: Vec = (0.0, 0.0, 0.0)
 # --- 3-vector helpers --------------------------------------------------------------------
 
 def add(u: Vec, v: Vec) -> Vec:
+    """u + v."""
     return (u[0] + v[0], u[1] + v[1], u[2] + v[2])
 
 
 def scale(k: Scalar, v: Vec) -> Vec:
+    """k v."""
     return (k * v[0], k * v[1], k * v[2])
 
 
 def cross(u: Vec, v: Vec) -> Vec:
+    """u x v."""
     return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
 
 
 def dot(u: Vec, v: Vec) -> Scalar:
+    """u . v."""
     return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
 
 
+def rotation_x(c: float, s: float) -> tuple[Vec, Vec, Vec]:
+    """Rx(alpha) from c = cos(alpha), s = sin(alpha)."""
+    return ((1.0, 0.0, 0.0), (0.0, c, -s), (0.0, s, c))
+
+
 def mat_vec(m: Sequence[Sequence[Scalar]], v: Vec) -> Vec:
+    """m v for a 3x3 m given as rows."""
     return tuple(m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2] for r in range(3))  # type: ignore[return-value]
 
 
@@ -80,6 +98,7 @@ class Inertia:
         return cls(p[0], (p[1], p[2], p[3]), p[4], p[5], p[7], p[6], p[8], p[9])
 
     def tensor(self) -> tuple[Vec, Vec, Vec]:
+        """The 3x3 inertia tensor about the frame origin, as rows."""
         return ((self.xx, self.xy, self.xz), (self.xy, self.yy, self.yz), (self.xz, self.yz, self.zz))
 
     def times(self, v: Vec) -> Vec:
@@ -87,6 +106,7 @@ class Inertia:
         return mat_vec(self.tensor(), v)
 
     def __add__(self, other: "Inertia") -> "Inertia":
+        """The two bodies rigidly joined (both in the same frame)."""
         return Inertia(
             self.m + other.m, add(self.h, other.h), self.xx + other.xx, self.xy + other.xy,
             self.xz + other.xz, self.yy + other.yy, self.yz + other.yz, self.zz + other.zz,
@@ -114,7 +134,8 @@ class Inertia:
 
     def translated(self, r: Vec) -> "Inertia":
         """The same body about an origin moved by -r (x_new = x_old + r): h -> h + m r,
-        I -> I - m [r]x^2 - ([r]x [h]x + [h]x [r]x)."""
+        I -> I - m [r]x^2 - ([r]x [h]x + [h]x [r]x) (the parallel-axis theorem for an origin
+        that is not the COM)."""
         h, m = self.h, self.m
         rh = dot(r, h)
         mr = scale(m, r)
@@ -141,6 +162,14 @@ class Joint:
     a: float
     d: float
 
+    def alpha_rotation(self) -> tuple[Vec, Vec, Vec]:
+        """Rx(alpha), the constant rotation of ^{j-1}R_j = Rx(alpha) Rz(theta)."""
+        return rotation_x(self.cos_alpha, self.sin_alpha)
+
+    def origin(self, d: Scalar) -> Vec:
+        """p_j, the origin of frame j in frame j-1, for the joint's current d: Rx(alpha) (a, 0, d)."""
+        return (self.a, -self.sin_alpha * d, self.cos_alpha * d)
+
 
 @dataclass(frozen=True)
 class JointState:
@@ -163,12 +192,9 @@ class JointState:
         u = (self.c * v[0] - self.s * v[1], self.s * v[0] + self.c * v[1], v[2])
         return (u[0], ca_ * u[1] - sa * u[2], sa * u[1] + ca_ * u[2])
 
-    def alpha_rotation(self) -> tuple[Vec, Vec, Vec]:
-        ca_, sa = self.joint.cos_alpha, self.joint.sin_alpha
-        return ((1.0, 0.0, 0.0), (0.0, ca_, -sa), (0.0, sa, ca_))
 
 
-def _cos_sin(angle) -> tuple[float, float]:
+def _cos_sin(angle: sp.Expr) -> tuple[float, float]:
     c, s = exact_cos_sin(angle)
     return float(c), float(s)
 
@@ -195,21 +221,17 @@ def link_inertias(robot: Robot, p: Sequence[Scalar]) -> list[Inertia]:
               for j in range(robot.ndof)]
     if robot.convention == "modified":
         return bodies
-    moved = []
-    for link, body in zip(robot.links, bodies):
-        # frame j (distal) in frame j': Tx(a_j) Rx(alpha_j)
-        ca_, sa = _cos_sin(link.alpha)
-        rotation = ((1.0, 0.0, 0.0), (0.0, ca_, -sa), (0.0, sa, ca_))
-        moved.append(body.rotated(rotation).translated((float(link.a), 0.0, 0.0)))
-    return moved
+    # frame j (distal) seen from frame j': Tx(a_j) Rx(alpha_j)
+    return [body.rotated(rotation_x(*_cos_sin(link.alpha))).translated((float(link.a), 0.0, 0.0))
+            for link, body in zip(robot.links, bodies)]
 
 
 def joint_states(robot: Robot, joints: Sequence[Joint], q: Sequence[Scalar]) -> list[JointState]:
+    """Each joint's cos/sin of theta and origin p_j at joint vector q (CasADi SX)."""
     states = []
     for link, joint, qj in zip(robot.links, joints, q):
         c, s = joint_cos_sin(link, qj, CASADI)
-        d = joint.d if joint.revolute else joint.d + qj
-        states.append(JointState(joint, c, s, (joint.a, -joint.sin_alpha * d, joint.cos_alpha * d)))
+        states.append(JointState(joint, c, s, joint.origin(joint.d if joint.revolute else joint.d + qj)))
     return states
 
 
@@ -227,20 +249,22 @@ class Spin:
 
     @classmethod
     def of(cls, w: Vec, wd: Vec) -> "Spin":
+        """U of a link with angular velocity w and angular acceleration wd."""
         xx, yy, zz = w[0] * w[0], w[1] * w[1], w[2] * w[2]
         xy, xz, yz = w[0] * w[1], w[0] * w[2], w[1] * w[2]
         return cls((yy + zz, xx + zz, xx + yy), (xy - wd[2], xz + wd[1], yz - wd[0]),
                    (xy + wd[2], xz - wd[1], yz + wd[0]))
 
     def times(self, v: Vec) -> Vec:
+        """U v = wd x v + w x (w x v)."""
         (u01, u02, u12), (u10, u20, u21), d = self.upper, self.lower, self.diagonal
         return (u01 * v[1] + u02 * v[2] - d[0] * v[0],
                 u10 * v[0] + u12 * v[2] - d[1] * v[1],
                 u20 * v[0] + u21 * v[1] - d[2] * v[2])
 
 
-def inverse_dynamics(states: Sequence[JointState], bodies: Sequence[Inertia], qd, qdd,
-                     gravity: Vec) -> list[Scalar]:
+def inverse_dynamics(states: Sequence[JointState], bodies: Sequence[Inertia], qd: Sequence[Scalar],
+                     qdd: Sequence[Scalar], gravity: Vec) -> list[Scalar]:
     """Recursive Newton-Euler in link frames (Khalil & Kleinfinger's customised form);
     tau = M qdd + V + G. Gravity enters as the base acceleration -g (g is the gravitational
     acceleration), so no link needs a separate gravity term."""
@@ -324,7 +348,6 @@ def gravity_torques(states: Sequence[JointState], bodies: Sequence[Inertia], gra
     return out
 
 
-
 def base_parameters(joints: Sequence[Joint], offsets: Sequence[tuple[float, float]],
                     bodies: Sequence[Inertia]) -> list[Inertia]:
     """Regroup the inertial parameters (Khalil & Kleinfinger's grouping rules) without changing
@@ -341,18 +364,15 @@ def base_parameters(joints: Sequence[Joint], offsets: Sequence[tuple[float, floa
     for j in reversed(range(len(grouped))):
         joint, body = joints[j], grouped[j]
         if joint.revolute:
-            moving = Inertia(body.m, (0.0, 0.0, body.h[2]), body.yy, 0.0, 0.0, body.yy, 0.0, 0.0)
+            # what Rz(q) leaves invariant, already in the frame before Rz(theta_0 + q)
+            in_parent = Inertia(body.m, (0.0, 0.0, body.h[2]), body.yy, 0.0, 0.0, body.yy, 0.0, 0.0)
             grouped[j] = Inertia(0.0, (body.h[0], body.h[1], 0.0), body.xx - body.yy, body.xy, body.xz,
                                  0.0, body.yz, body.zz)
-            in_parent = moving
         else:
             moving = Inertia(0.0, ZERO, body.xx, body.xy, body.xz, body.yy, body.yz, body.zz)
             grouped[j] = Inertia(body.m, body.h, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
             c0, s0 = offsets[j]
             in_parent = moving.rotated(((c0, -s0, 0.0), (s0, c0, 0.0), (0.0, 0.0, 1.0)))
-        if j == 0:
-            continue
-        alpha = ((1.0, 0.0, 0.0), (0.0, joint.cos_alpha, -joint.sin_alpha), (0.0, joint.sin_alpha, joint.cos_alpha))
-        origin = (joint.a, -joint.sin_alpha * joint.d, joint.cos_alpha * joint.d)
-        grouped[j - 1] = grouped[j - 1] + in_parent.rotated(alpha).translated(origin)
+        if j > 0:
+            grouped[j - 1] = grouped[j - 1] + in_parent.rotated(joint.alpha_rotation()).translated(joint.origin(joint.d))
     return grouped

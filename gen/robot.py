@@ -14,6 +14,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import sympy as sp
 
 ROBOTS_DIR = Path(__file__).parent / "robots"
@@ -54,6 +55,7 @@ class Link:
 
     @property
     def revolute(self) -> bool:
+        """True for a revolute joint (q adds to theta), False for a prismatic one (q adds to d)."""
         return self.joint == "revolute"
 
     def inertia_tensor(self) -> tuple[tuple[float, ...], ...]:
@@ -91,6 +93,7 @@ class Robot:
 
     @property
     def ndof(self) -> int:
+        """N, the number of joints (one per link)."""
         return len(self.links)
 
     def standard_parameters(self) -> list[float]:
@@ -169,8 +172,6 @@ def _parse_link(fields: "_Fields", row: dict, where: str) -> Link:
 def _check_inertia(path: Path, where: str, inertia: tuple[float, ...]) -> None:
     """A physical inertia tensor about the COM is positive definite and its principal moments
     satisfy the triangle inequality (each at most the sum of the other two)."""
-    import numpy as np
-
     ixx, iyy, izz, ixy, ixz, iyz = inertia
     tensor = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
     principal = np.linalg.eigvalsh(tensor)
@@ -197,6 +198,7 @@ class _Fields:
         return table[key]
 
     def no_unknown(self, table: dict, known: set[str], where: str) -> None:
+        """Reject the first (alphabetically) key of `table` not in `known`."""
         for key in sorted(set(table) - known):
             raise RobotFileError(self.path, _dotted(where, key), f"unknown field (expected one of {sorted(known)})")
 
@@ -212,12 +214,15 @@ class _Fields:
             raise RobotFileError(self.path, _dotted(where, key), f"unknown value {value!r} (expected one of {list(options)})")
         return value
 
-    def number(self, table: dict, key: str, where: str = "", value=None) -> float:
-        value = self._get(table, key, where) if value is None else value
+    def number(self, table: dict, key: str, where: str = "") -> float:
+        return self._finite(self._get(table, key, where), _dotted(where, key))
+
+    def _finite(self, value: object, field_name: str) -> float:
+        """`value` as a float, if it is a finite TOML integer or float (not a boolean)."""
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise RobotFileError(self.path, _dotted(where, key), f"must be a number, got {type(value).__name__}")
+            raise RobotFileError(self.path, field_name, f"must be a number, got {type(value).__name__}")
         if not math.isfinite(value):
-            raise RobotFileError(self.path, _dotted(where, key), f"must be finite, got {value}")
+            raise RobotFileError(self.path, field_name, f"must be finite, got {value}")
         return float(value)
 
     def positive(self, table: dict, key: str, where: str = "") -> float:
@@ -236,7 +241,7 @@ class _Fields:
         value = self._get(table, key, where)
         if not isinstance(value, list) or len(value) != size:
             raise RobotFileError(self.path, _dotted(where, key), f"must be a list of {size} numbers")
-        return tuple(self.number(table, f"{key}[{k}]", where, item) for k, item in enumerate(value))
+        return tuple(self._finite(item, _dotted(where, f"{key}[{k}]")) for k, item in enumerate(value))
 
     def angle(self, table: dict, key: str, where: str = "") -> sp.Expr:
         """A number (rad), or an exact string 'k*pi/n' such as '-pi/2', 'pi', '3*pi/4'.

@@ -23,7 +23,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m wamrc", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
     for name, (module_name, help_text) in COMMANDS.items():
-        sub = commands.add_parser(name, help=help_text, description=help_text)
+        sub = commands.add_parser(name, help=help_text, add_help=False)  # the module parses -h
         sub.set_defaults(module_name=module_name)
     arguments, rest = parser.parse_known_args(argv)
     module = importlib.import_module(arguments.module_name)

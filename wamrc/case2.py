@@ -139,15 +139,15 @@ def simulate(robot: Robot, trajectory: JointTrajectory, repetitive_mask: np.ndar
     mask = np.asarray(repetitive_mask, dtype=bool)
     computed_torque = ComputedTorque()
     repetitive = RepetitiveController(THESIS_GAINS, robot.ndof)
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     if engine == "c":
         signals = run_closed_loop(plant, dynamics, parameters, computed_torque, repetitive, mask,
                                   (r, rd, rdd), substeps)
     else:
         signals = _python_loop(plant, FeedbackLinearization(dynamics, parameters),
                                JointSwitch(repetitive, computed_torque, mask), (r, rd, rdd), substeps)
-    wall = time.perf_counter() - start
-    info = {"engine": engine, "integrator": plant_options.integrator, "timestep": plant.timestep,
+    wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
+    info = {"engine": engine, "cpu_time_s": cpu, "integrator": plant_options.integrator, "timestep": plant.timestep,
             "plant_steps": nticks * substeps, "controller_samples": nticks,
             "samples_at_joint_limits": _samples_at_limits(robot, signals["q"])}
     return Rollout(t, r, signals["q"], signals["qd"], signals["nu"], signals["tau"], SAMPLE_TIME, wall, info=info)
@@ -265,7 +265,8 @@ def main(args: argparse.Namespace) -> int:
     plot_rollout(rollout, out_dir, experiment.controller, experiment.name)
     metrics = rollout.metrics()
     print(f"{experiment.name}: {rollout.info['plant_steps']} plant steps, {rollout.info['controller_samples']} "
-          f"controller samples in {rollout.wall_time:.2f} s wall ({rollout.info['integrator']})")
+          f"controller samples in {rollout.wall_time:.2f} s wall, "
+          f"{rollout.info['cpu_time_s']:.2f} s CPU ({rollout.info['integrator']})")
     for j in range(rollout.q.shape[1]):
         print(f"  joint {j + 1}: " + "  ".join(
             f"int_{s:g}^{experiment.duration:g} |{q}| = {metrics[f'{q}_{s:g}'][j]:.4f}" for q, s in METRICS))

@@ -69,6 +69,10 @@ MARGIN = 1e-7
 """Strictness margin of the LMIs (eq. 166 <= -MARGIN I, S >= MARGIN I), scaled coordinates."""
 
 
+MAX_BETA_DELAY = 8.0
+"""Largest beta L accepted: beyond it e^(2 beta L) > 1e7 swamps the other LMI entries."""
+
+
 class DesignError(ValueError):
     """The gain design cannot proceed or its result is rejected (names the input and why)."""
 
@@ -101,17 +105,28 @@ class DesignSpec:
             raise DesignError(f"input_weight: {self.input_weight!r} must be a finite number > 0")
         if self.solver not in SOLVER_SETTINGS:
             raise DesignError(f"solver: {self.solver!r} is not one of {sorted(SOLVER_SETTINGS)}")
-        if self.beta * self.loop.delay > 50.0:
+        if self.beta * self.loop.delay > MAX_BETA_DELAY:
             raise DesignError(
-                f"beta: beta L = {self.beta * self.loop.delay:.3g} makes e^(beta L) overflow the "
-                "LMI's scaling; no controller reaches such a decay rate with this delay")
+                f"beta: beta L = {self.beta * self.loop.delay:.3g} > {MAX_BETA_DELAY} makes the "
+                f"factor e^(2 beta L) = {math.exp(2 * self.beta * self.loop.delay):.1e} of eq. 166 "
+                "too badly scaled to solve (the LMI is already infeasible at beta L ~ 6)")
 
 
 SOLVER_SETTINGS: dict[str, dict[str, float | int]] = {
     "CLARABEL": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "max_iter": 500},
     "SCS": {"eps_abs": 1e-11, "eps_rel": 1e-11, "max_iters": 2_000_000, "acceleration_lookback": 20},
 }
-"""Tight tolerances: the gains must agree to 1e-6 between repeated solves and solvers."""
+"""Tight tolerances for the design (Clarabel reaches them; SCS does not, see README/report)."""
+
+FIXED_GAIN_SETTINGS: dict[str, dict[str, float | int]] = {
+    "CLARABEL": {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7, "max_iter": 500},
+    "SCS": {"eps_abs": 1e-7, "eps_rel": 1e-7, "max_iters": 2_000_000},
+}
+"""With Kbar fixed the optimum is far less regular (cond W ~ 1e6 for the thesis gains);
+Clarabel stalls below 1e-8, so `certify_gains` asks for 1e-7 with a wider margin."""
+
+FIXED_GAIN_MARGIN = 1e-5
+"""Strictness margin used by `certify_gains` (above its solver tolerance)."""
 
 
 @dataclass(frozen=True)
@@ -152,26 +167,24 @@ class Design:
 
 
 def lmi_blocks(a_bar: np.ndarray, a_bar_d: np.ndarray, b_bar: np.ndarray, e: np.ndarray,
-               f: np.ndarray, beta: float, delay: float, w, s, y, lam, identity, zeros):
-    """The 4x4 block matrix of eq. 166 (errata: 2 beta W in (1,1), -S in (2,2)).
-
-    Works on numpy arrays and on cvxpy expressions: `identity(n)`, `zeros(r, c)` build the
-    constant blocks, `lam` is the scalar lambda."""
+               f: np.ndarray, beta: float, delay: float, w: np.ndarray, s: np.ndarray,
+               y: np.ndarray, lam: float) -> np.ndarray:
+    """The matrix of eq. 166 (errata form: 2 beta W in the (1,1) block, -S in the (2,2))."""
     growth = math.exp(beta * delay)
-    n, m = a_bar.shape[0], b_bar.shape[1]
-    ne = e.shape[0]
+    n, m, ne = a_bar.shape[0], b_bar.shape[1], e.shape[0]
     closed = a_bar @ w + b_bar @ y
-    return [
+    return np.block([
         [closed + closed.T + 2.0 * beta * w + s, growth * (a_bar_d @ w), y.T @ f.T, w @ e.T],
-        [growth * (w @ a_bar_d.T), -s, zeros(n, m), zeros(n, ne)],
-        [f @ y, zeros(m, n), -lam * identity(m), zeros(m, ne)],
-        [e @ w, zeros(ne, n), zeros(ne, m), -lam * identity(ne)],
-    ]
+        [growth * (w @ a_bar_d.T), -s, np.zeros((n, m)), np.zeros((n, ne))],
+        [f @ y, np.zeros((m, n)), -lam * np.eye(m), np.zeros((m, ne))],
+        [e @ w, np.zeros((ne, n)), np.zeros((ne, m)), -lam * np.eye(ne)],
+    ])
 
 
 def reduced_lmi(a_bar: np.ndarray, b_bar: np.ndarray, c: np.ndarray, e3: np.ndarray,
                 e: np.ndarray, f: np.ndarray, beta: float, delay: float, wc: float, w, y, mu):
-    """The block matrix of eq. 166 with S eliminated (module doc), lambda = 1; numpy or cvxpy."""
+    """The blocks of eq. 166 with S eliminated (module doc), lambda = 1; w, y, mu may be cvxpy
+    expressions (then pass the result to cvxpy.bmat)."""
     closed = a_bar @ w + b_bar @ y
     delayed = math.exp(2.0 * beta * delay) * wc * wc * (e3 @ e3.T)
     ne = e.shape[0]
@@ -181,6 +194,67 @@ def reduced_lmi(a_bar: np.ndarray, b_bar: np.ndarray, c: np.ndarray, e3: np.ndar
         [f @ y, np.zeros((1, 1)), -np.eye(1), np.zeros((1, ne))],
         [e @ w, np.zeros((ne, 1)), np.zeros((ne, 1)), -np.eye(ne)],
     ]
+
+
+@dataclass(frozen=True)
+class _Solution:
+    status: str
+    seconds: float
+    certificate: Certificate
+
+
+def _solve(spec: DesignSpec, kbar: tuple[float, float, float] | None = None) -> _Solution:
+    """min trace(Z) s.t. reduced eq. 166 (lambda = 1) <= -MARGIN I, [[Z, I], [I, W]] >= 0,
+    in the scaled coordinates (module doc); with `kbar` given, Y = Kbar W is fixed by it."""
+    loop = spec.loop
+    a_bar, a_bar_d, b_bar = loop.augmented_matrices()
+    e = np.diag(np.asarray(spec.state_weight, dtype=float))
+    f = np.array([[float(spec.input_weight)]])
+    c = np.array([[-1.0], [0.0], [1.0]])
+    e3 = np.array([[0.0], [0.0], [1.0]])
+    scaling = np.diag([1.0, loop.wc, 1.0])
+    inverse = np.linalg.inv(scaling)
+
+    w = cp.Variable((3, 3), symmetric=True, name="W")
+    mu = cp.Variable(name="mu")
+    z = cp.Variable((3, 3), symmetric=True, name="Z")
+    y = cp.Variable((1, 3), name="Y") if kbar is None else (np.array([kbar]) @ scaling) @ w
+    lmi = cp.bmat(reduced_lmi(inverse @ a_bar @ scaling, inverse @ b_bar, scaling.T @ c,
+                              inverse @ e3, e @ scaling, f, spec.beta, loop.delay, loop.wc,
+                              w, y, mu))
+    bound = cp.bmat([[z, inverse.T], [inverse, w]])
+    margin = MARGIN if kbar is None else FIXED_GAIN_MARGIN
+    constraints = [(lmi + lmi.T) / 2.0 << -margin * np.eye(lmi.shape[0]),
+                   (bound + bound.T) / 2.0 >> 0]
+    problem = cp.Problem(cp.Minimize(cp.trace(z)), constraints)
+    started = time.perf_counter()
+    try:
+        settings = SOLVER_SETTINGS if kbar is None else FIXED_GAIN_SETTINGS
+        problem.solve(solver=spec.solver, **settings[spec.solver])
+    except cp.error.SolverError as error:
+        raise DesignError(f"solver: {spec.solver} failed on the LMI of eq. 166 ({error})") from error
+    seconds = time.perf_counter() - started
+    status = problem.status
+    subject = "" if kbar is None else f" with Kbar fixed at {kbar}"
+    if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        raise DesignError(
+            f"beta: the LMI of eq. 166{subject} is infeasible for beta = {spec.beta}, "
+            f"wc = {loop.wc:.6g}, L = {loop.delay:.6g} (solver {spec.solver}: {status}); "
+            "lower beta")
+    if status != cp.OPTIMAL:
+        raise DesignError(
+            f"solver: {spec.solver} returned status {status!r} for the LMI of eq. 166{subject}")
+    w_scaled = (w.value + w.value.T) / 2.0
+    y_scaled = np.asarray(y.value).reshape(1, 3)
+    v = w_scaled @ (scaling.T @ c)
+    s_scaled = v @ v.T / float(mu.value) + 0.5 * margin * np.eye(3)
+    certificate = _certificate(scaling @ w_scaled @ scaling.T, scaling @ s_scaled @ scaling.T,
+                               y_scaled @ scaling.T, spec, a_bar, a_bar_d, b_bar, e, f)
+    if not certificate.lmi_max_eigenvalue < 0.0:
+        raise DesignError(
+            f"solver: the {spec.solver} solution{subject} is not a certificate: eq. 166 at "
+            f"S = W c c^T W / mu has eigenvalue {certificate.lmi_max_eigenvalue:.3e} >= 0")
+    return _Solution(status=status, seconds=seconds, certificate=certificate)
 
 
 def design_gains(spec: DesignSpec | None = None) -> Design:
@@ -194,49 +268,10 @@ def design_gains(spec: DesignSpec | None = None) -> Design:
     the sampled 1 kHz loop unstable).
     """
     spec = spec or DesignSpec()
-    loop = spec.loop
-    a_bar, a_bar_d, b_bar = loop.augmented_matrices()
-    e = np.diag(np.asarray(spec.state_weight, dtype=float))
-    f = np.array([[float(spec.input_weight)]])
-    c = np.array([[-1.0], [0.0], [1.0]])
-    e3 = np.array([[0.0], [0.0], [1.0]])
-    scaling = np.diag([1.0, loop.wc, 1.0])
-    inverse = np.linalg.inv(scaling)
-
-    w = cp.Variable((3, 3), symmetric=True, name="W")
-    y = cp.Variable((1, 3), name="Y")
-    mu = cp.Variable(name="mu")
-    z = cp.Variable((3, 3), symmetric=True, name="Z")
-    blocks = reduced_lmi(inverse @ a_bar @ scaling, inverse @ b_bar, scaling.T @ c,
-                         inverse @ e3, e @ scaling, f, spec.beta, loop.delay, loop.wc, w, y,
-                         mu)
-    lmi = cp.bmat(blocks)
-    size = lmi.shape[0]
-    bound = cp.bmat([[z, inverse.T], [inverse, w]])
-    constraints = [(lmi + lmi.T) / 2.0 << -MARGIN * np.eye(size), (bound + bound.T) / 2.0 >> 0]
-    problem = cp.Problem(cp.Minimize(cp.trace(z)), constraints)
-    started = time.perf_counter()
+    solution = _solve(spec)
+    gains = RepetitiveGains.from_kbar(solution.certificate.kbar)
     try:
-        problem.solve(solver=spec.solver, **SOLVER_SETTINGS[spec.solver])
-    except cp.error.SolverError as error:
-        raise DesignError(f"solver: {spec.solver} failed on the LMI of eq. 166 ({error})") from error
-    solve_seconds = time.perf_counter() - started
-    status = problem.status
-    if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
-        raise DesignError(
-            f"beta: the LMI of eq. 166 is infeasible for beta = {spec.beta}, wc = {loop.wc:.6g}, "
-            f"L = {loop.delay:.6g} (solver {spec.solver}: {status}); lower beta")
-    if status != cp.OPTIMAL:
-        raise DesignError(f"solver: {spec.solver} returned status {status!r} for the LMI of eq. 166")
-
-    w_scaled = (w.value + w.value.T) / 2.0
-    v = w_scaled @ (scaling.T @ c)
-    s_scaled = v @ v.T / float(mu.value) + 0.5 * MARGIN * np.eye(3)
-    certificate = _certificate(scaling @ w_scaled @ scaling.T, scaling @ s_scaled @ scaling.T,
-                               y.value @ scaling.T, spec, a_bar, a_bar_d, b_bar, e, f)
-    gains = RepetitiveGains.from_kbar(certificate.kbar)
-    try:
-        report = _check(gains, loop, spec.beta)
+        report = _check(gains, spec.loop, spec.beta)
     except StabilityCheckError as error:
         raise DesignError(f"gains: the designed gains could not be checked ({error})") from error
     if not report.meets_decay:
@@ -245,11 +280,19 @@ def design_gains(spec: DesignSpec | None = None) -> Design:
             f"(rightmost root {report.rightmost_roots[0]:.6g}); the LMI certificate is not valid")
     if not report.sampled_stable:
         raise DesignError(
-            f"sample_time: the designed gains {gains} are stable in continuous time but the "
-            f"sampled loop at Ts = {loop.sample_time} s is unstable (spectral radius "
-            f"{report.sampled_radius:.9f}); lower wc or the gains' cost (input_weight up)")
-    return Design(spec=spec, gains=gains, certificate=certificate, status=status,
-                  solver=spec.solver, solve_seconds=solve_seconds, stability=report)
+            f"sample_time: the LMI gains {gains} meet beta in continuous time (decay rate "
+            f"{report.decay_rate:.4g} 1/s) but the loop sampled at Ts = {spec.loop.sample_time} s "
+            f"is unstable (spectral radius {report.sampled_radius:.9f}); lower beta or wc")
+    return Design(spec=spec, gains=gains, certificate=solution.certificate,
+                  status=solution.status, solver=spec.solver, solve_seconds=solution.seconds,
+                  stability=report)
+
+
+def certify_gains(gains: RepetitiveGains, spec: DesignSpec | None = None) -> Certificate:
+    """The best certificate of eq. 166 for fixed gains (Y = Kbar W): the smallest certified
+    E[J] = trace(P) these gains admit at the spec's beta. DesignError if there is none."""
+    spec = spec or DesignSpec()
+    return _solve(spec, kbar=gains.kbar).certificate
 
 
 def _certificate(w, s, y, spec: DesignSpec, a_bar, a_bar_d, b_bar, e, f) -> Certificate:
@@ -259,9 +302,7 @@ def _certificate(w, s, y, spec: DesignSpec, a_bar, a_bar_d, b_bar, e, f) -> Cert
     p = np.linalg.inv(w)
     p = (p + p.T) / 2.0
     kbar = np.linalg.solve(w, y.ravel())  # Kbar = Y W^-1 with W symmetric
-    blocks = lmi_blocks(a_bar, a_bar_d, b_bar, e, f, spec.beta, spec.loop.delay, w, s, y, 1.0,
-                        np.eye, lambda r, c: np.zeros((r, c)))
-    lmi = np.block(blocks)
+    lmi = lmi_blocks(a_bar, a_bar_d, b_bar, e, f, spec.beta, spec.loop.delay, w, s, y, 1.0)
     w_eigenvalues = np.linalg.eigvalsh(w)
     s_eigenvalues = np.linalg.eigvalsh(s)
     return Certificate(

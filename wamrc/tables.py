@@ -21,6 +21,7 @@ import multiprocessing
 import os
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -162,6 +163,7 @@ class Result:
     experiment: Experiment
     metrics: dict[str, list[float]]
     wall_time: float
+    cpu_time: float
     samples_at_joint_limits: int
     rollout: Rollout | None
 
@@ -175,7 +177,7 @@ def _run_one(job: tuple[Experiment, PlantOptions, str | None]) -> Result:
         columns = list(FIGURE_JOINTS)
         kept = replace(rollout, reference=rollout.reference[:, columns], q=rollout.q[:, columns],
                        qd=rollout.qd[:, columns], nu=rollout.nu[:, columns], tau=rollout.tau[:, columns])
-    return Result(experiment, rollout.metrics(), rollout.wall_time,
+    return Result(experiment, rollout.metrics(), rollout.wall_time, rollout.info["cpu_time_s"],
                   rollout.info["samples_at_joint_limits"], kept)
 
 
@@ -259,71 +261,100 @@ def write_csv(path: Path, results: dict[Experiment, Result], duration: float) ->
 
 @dataclass
 class Check:
+    """One conclusion of the thesis, evaluated on our numbers and on the thesis' own."""
+
     claim: str
     holds: bool
     evidence: str
+    thesis_holds: bool | None
+    thesis_evidence: str
 
 
-def conclusions(results: dict[Experiment, Result], duration: float) -> list[Check]:
-    """The thesis' conclusions (sections 5.5.3-5.5.7), tested on our numbers."""
-    def e17(table: TableSpec, joint: int, row, controller: str) -> float:
-        return results[table.experiment(row, controller, duration)].metrics["e_17"][joint - 1]
+Lookup = Callable[[TableSpec, int, object, str, str], float]
+"""value(table, joint, row, controller, column key "e_17" | "u_17" | "e_0" | "u_0")."""
+_THESIS_INDEX = {"e_17": 0, "u_17": 2, "e_0": 4, "u_0": 6}
 
-    def u0(table: TableSpec, joint: int, row, controller: str) -> float:
-        return results[table.experiment(row, controller, duration)].metrics["u_0"][joint - 1]
 
-    checks = []
+def our_lookup(results: dict[Experiment, Result], duration: float) -> Lookup:
+    def value(table: TableSpec, joint: int, row, controller: str, key: str) -> float:
+        return results[table.experiment(row, controller, duration)].metrics[key][joint - 1]
+    return value
+
+
+def thesis_lookup(table: TableSpec, joint: int, row, controller: str, key: str) -> float:
+    return THESIS[table.number][joint][row][_THESIS_INDEX[key] + (controller == "ct")]
+
+
+def _claims(value: Lookup) -> list[tuple[str, bool, str]]:
+    """(claim, holds, evidence) of every checked conclusion, from one source of numbers."""
+    claims = []
     for table in TABLES:
         kind = "friction" if table.number in (2, 4) else "parametric error"
         for joint in table.joints:
-            rc = np.array([e17(table, joint, row, "rc") for row in table.rows])
-            ct = np.array([e17(table, joint, row, "ct") for row in table.rows])
             where = f"Table {table.number}, joint {joint}"
-            rc_spread, ct_spread = rc.max() / rc.min(), ct.max() / ct.min()
-            checks.append(Check(
-                f"{where}: RC's steady-state error is insensitive to {kind} (max/min over the rows < 1.5)",
-                bool(rc_spread < 1.5),
-                f"RC ∫17-60 abs(e) from {rc.min():.4g} to {rc.max():.4g} (max/min {rc_spread:.2f}); "
-                f"CT from {ct.min():.4g} to {ct.max():.4g} (max/min {ct_spread:.2f})"))
-            grows = ct[-1] > 1.2 * ct[0]
-            checks.append(Check(
-                f"{where}: CT's steady-state error grows with {kind} (last row > 1.2 x first row)",
-                bool(grows), f"CT ∫17-60 abs(e) {ct[0]:.4g} ({_row_label(table.rows[0])}) -> "
-                             f"{ct[-1]:.4g} ({_row_label(table.rows[-1])})"))
+            rc = np.array([value(table, joint, row, "rc", "e_17") for row in table.rows])
+            ct = np.array([value(table, joint, row, "ct", "e_17") for row in table.rows])
+            rc_range, ct_range = np.ptp(rc), np.ptp(ct)
+            claims.append((
+                f"{where}: RC's steady-state error hardly varies with {kind}, unlike CT's "
+                "(range of RC's ∫17-60 abs(e) over the rows < 10 % of CT's range)",
+                bool(rc_range < 0.1 * ct_range),
+                f"RC {rc.min():.3g}-{rc.max():.3g}, CT {ct.min():.3g}-{ct.max():.3g}"))
+            claims.append((
+                f"{where}: CT's steady-state error grows with {kind} (last row above the first)",
+                bool(ct[-1] > ct[0]),
+                f"CT {ct[0]:.3g} ({_row_label(table.rows[0])}) -> {ct[-1]:.3g} ({_row_label(table.rows[-1])})"))
             ratio = ct / rc
-            checks.append(Check(
+            claims.append((
                 f"{where}: RC's steady-state error is below CT's in every row",
-                bool((rc < ct).all()), f"CT/RC of ∫17-60 abs(e) from {ratio.min():.3g} to {ratio.max():.3g}"))
-            effort = np.array([u0(table, joint, row, "rc") / u0(table, joint, row, "ct") for row in table.rows])
-            checks.append(Check(
-                f"{where}: similar control effort (RC/CT of ∫0-60 abs(u) within 0.9-1.1)",
-                bool(((effort > 0.9) & (effort < 1.1)).all()),
-                f"RC/CT of ∫0-60 abs(u) from {effort.min():.3f} to {effort.max():.3f}"))
+                bool((rc < ct).all()), f"CT/RC of ∫17-60 abs(e) {ratio.min():.3g}-{ratio.max():.3g}"))
+            effort = np.array([value(table, joint, row, "rc", "u_0") / value(table, joint, row, "ct", "u_0")
+                               for row in table.rows])
+            claims.append((
+                f"{where}: similar control effort (RC/CT of ∫0-60 abs(u) within 0.9-1.1 in every row)",
+                bool(((effort > 0.9) & (effort < 1.1)).all()), f"RC/CT {effort.min():.3f}-{effort.max():.3f}"))
     a, b = TABLES[0], TABLES[2]
-    ct_a, ct_b = e17(a, 2, (0.0, 0.0), "ct"), e17(b, 2, (0.0, 0.0), "ct")
-    checks.append(Check("CT's joint-2 error is larger on trajectory B (joints 2 and 3 periodic) than on A",
-                        bool(ct_b > ct_a), f"CT ∫17-60 abs(e2): A {ct_a:.4g}, B {ct_b:.4g}"))
+    ct_a, ct_b = value(a, 2, (0.0, 0.0), "ct", "e_17"), value(b, 2, (0.0, 0.0), "ct", "e_17")
+    claims.append(("CT's joint-2 error (D0, no friction) is larger on trajectory B (joints 2 and 3 periodic) "
+                   "than on A", bool(ct_b > ct_a), f"CT ∫17-60 abs(e2): A {ct_a:.3g}, B {ct_b:.3g}"))
+    return claims
+
+
+def conclusions(results: dict[Experiment, Result], duration: float) -> list[Check]:
+    """The thesis' conclusions (sections 5.5.3-5.5.7), on our numbers and on the thesis'."""
+    ours_claims, thesis_claims = _claims(our_lookup(results, duration)), _claims(thesis_lookup)
+    checks = [Check(claim, holds, evidence, thesis_holds, thesis_evidence)
+              for (claim, holds, evidence), (_, thesis_holds, thesis_evidence) in zip(ours_claims, thesis_claims)]
     limits = {e.name: r.samples_at_joint_limits for e, r in results.items() if r.samples_at_joint_limits}
-    checks.append(Check("No run reaches a joint limit (the thesis chose references far from them)",
-                        not limits, "runs at a limit (samples): " + (", ".join(f"{k} ({v})" for k, v in limits.items())
-                                                                       or "none")))
+    checks.append(Check("No run reaches a joint limit (the thesis chose references far from them)", not limits,
+                        "runs at a limit (samples): " + (", ".join(f"{k} ({v})" for k, v in limits.items()) or "none"),
+                        None, "not reported"))
     return checks
 
 
 def summary_markdown(checks: list[Check], results: dict[Experiment, Result], integrator_check: str) -> str:
     held = sum(check.holds for check in checks)
     walls = [r.wall_time for r in results.values()]
+    cpus = [r.cpu_time for r in results.values()]
     lines = ["# Case 2: which of the thesis' conclusions hold on the MuJoCo plant", "",
-             f"{held} of {len(checks)} checks hold. Rollouts: {len(results)}, each 60,000 controller samples "
-             f"and 600,000 plant steps; wall time per rollout {min(walls):.2f}-{max(walls):.2f} s "
-             "(in parallel workers).", "",
+             f"{held} of {len(checks)} checks hold on our numbers (the column 'thesis' applies the same test to "
+             f"the thesis' own Tables 2-5). Rollouts: {len(results)}, each of 60,000 controller samples and "
+             f"600,000 plant steps; per rollout {min(cpus):.2f}-{max(cpus):.2f} s CPU, "
+             f"{min(walls):.2f}-{max(walls):.2f} s wall (parallel workers on a shared machine).", "",
              "Differences from the thesis' setup that matter when reading the numbers: the plant is the "
              "generated model itself (MuJoCo agrees with it to 1e-15), so CT with D0 and no friction is "
-             "limited only by the 1 ms zero-order hold, where the thesis' Gazebo/ODE plant and KDL "
-             "linearisation disagreed; friction is exactly eq. 169 on every joint with the WAM's transmission "
-             "ratios.", "", "| holds | claim | evidence |", "|---|---|---|"]
+             "limited only by the 1 ms zero-order hold (and the plant integrator, see below), where the "
+             "thesis' Gazebo/ODE plant and KDL linearisation disagreed; friction is exactly eq. 169 on every "
+             "joint with the WAM's transmission ratios; D1-D3 scale the COM and the COM inertia tensor of every "
+             "link of the AC-02 WAM (our robot file), not of the thesis' URDF.", "",
+             "| ours | thesis | claim | our numbers | thesis' numbers |", "|---|---|---|---|---|"]
+
+    def verdict(value: bool | None) -> str:
+        return "n/a" if value is None else ("yes" if value else "**no**")
+
     for check in checks:
-        lines.append(f"| {'yes' if check.holds else '**no**'} | {check.claim} | {check.evidence} |")
+        lines.append(f"| {verdict(check.holds)} | {verdict(check.thesis_holds)} | {check.claim} | "
+                     f"{check.evidence} | {check.thesis_evidence} |")
     lines += ["", "## Integrator check", "", integrator_check, ""]
     return "\n".join(lines)
 

@@ -23,6 +23,7 @@ MANIFEST = "manifest.json"
 
 
 def file_names(name: str) -> list[str]:
+    """The files of generated/NAME, in the order they are listed (header, source, .casadi, manifest)."""
     return [f"{name}_dynamics.h", f"{name}_dynamics.c"] + [f"{name}_{q}.casadi" for q in QUANTITIES] + [MANIFEST]
 
 
@@ -55,6 +56,7 @@ def write_generated(model: SymbolicModel, directory: Path) -> None:
 
 
 def _write(path: Path, data: bytes) -> None:
+    """Every text file goes through here (tests substitute it to simulate a failing disk)."""
     path.write_bytes(data)
 
 

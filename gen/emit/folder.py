@@ -2,12 +2,15 @@
 
 A folder is filled in a temporary sibling directory, then swapped in with renames (old aside,
 new in, old deleted), so a failure at any point leaves the previous folder untouched and no
-half-written files behind.
+half-written files behind. The siblings are named `.NAME.new-PID-*` / `.NAME.old-PID-*` after
+the writing process; a run that was killed leaves them behind, and the next run deletes those
+whose process no longer exists.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -19,7 +22,8 @@ FOLDER_MODE = 0o755
 def replace_folder(target: Path, fill: Callable[[Path], None]) -> None:
     """Call fill(staging) on an empty temporary sibling of `target`, then swap it into place."""
     target.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.new-", dir=target.parent))
+    remove_abandoned_siblings(target)
+    staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.new-{os.getpid()}-", dir=target.parent))
     try:
         os.chmod(staging, FOLDER_MODE)
         fill(staging)
@@ -41,6 +45,26 @@ def _swap_in(staging: Path, target: Path) -> None:
         os.rename(aside, target)
         raise
     shutil.rmtree(aside)
+
+
+def remove_abandoned_siblings(target: Path) -> None:
+    """Delete the staging and set-aside siblings of `target` left by processes that are gone
+    (killed mid-run); those of live processes, which may be writing, are left alone."""
+    pattern = re.compile(rf"\.{re.escape(target.name)}\.(?:new|old)-(\d+)-")
+    for sibling in target.parent.iterdir():
+        match = pattern.match(sibling.name)
+        if match and sibling.is_dir() and not _process_exists(int(match.group(1))):
+            shutil.rmtree(sibling, ignore_errors=True)
+
+
+def _process_exists(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
 
 
 def compare_folders(expected: Path, actual: Path) -> list[str]:

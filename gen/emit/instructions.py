@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from gen.opcount import OPERATION_NAMES
+
 UNARY = {
     ca.OP_ASSIGN: "{0}",
     ca.OP_NEG: "-{0}",
@@ -45,9 +47,6 @@ BINARY = {
     ca.OP_FMAX: "fmax({0}, {1})",
     ca.OP_COPYSIGN: "copysign({0}, {1})",
     ca.OP_HYPOT: "hypot({0}, {1})",
-}
-OPERATION_NAMES = {
-    value: name[3:].lower() for name, value in vars(ca).items() if name.startswith("OP_") and isinstance(value, int)
 }
 
 

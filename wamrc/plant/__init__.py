@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from gen.robot import Robot
-from wamrc.plant.mjcf import PlantOptions, body_frames, mjcf
+from wamrc.plant.mjcf import FRICTION_FIELD, PlantOptions, body_frames, mjcf
 from wamrc.plant.native import load_library
 
 __all__ = ["Plant", "PlantOptions", "body_frames", "mjcf", "install_friction_callback"]
@@ -24,7 +24,7 @@ FRICTION_SOURCE = Path(__file__).with_name("friction_passive.c")
 
 def install_friction_callback() -> None:
     """Point MuJoCo's (process-global) passive-force callback at the C friction of eq. 169.
-    It acts only on models carrying the three friction user fields per joint, i.e. ours."""
+    It acts only on models carrying our custom numeric field FRICTION_FIELD."""
     library = load_library(FRICTION_SOURCE)
     mujoco.set_mjcb_passive(library.wamrc_friction_passive)
 
@@ -38,6 +38,9 @@ class Plant:
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         install_friction_callback()
+        field = self.model.numeric(FRICTION_FIELD).id
+        start = self.model.numeric_adr[field]
+        self._friction_coefficients = self.model.numeric_data[start:start + 3 * self.ndof]  # a view
         self.friction = (0.0, 0.0)
 
     @property
@@ -55,8 +58,9 @@ class Plant:
             if missing:
                 raise ValueError(f"{self.robot.source}: link[{missing[0]}].transmission: missing, but the "
                                  f"friction model (eq. 169) needs R_i when d1 = {d1} != 0")
-        self.model.jnt_user[:, 0] = d0
-        self.model.jnt_user[:, 1] = d1
+        coefficients = self._friction_coefficients.reshape(self.ndof, 3)
+        coefficients[:, 0] = d0
+        coefficients[:, 1] = d1
         self.friction = (float(d0), float(d1))
 
     def reset(self, q: np.ndarray | None = None, qd: np.ndarray | None = None) -> None:

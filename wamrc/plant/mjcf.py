@@ -26,7 +26,7 @@ from gen.robot import Robot
 from gen.symbolic import SYMPY
 
 INTEGRATORS = ("RK4", "implicitfast", "Euler", "implicit")
-FRICTION_USER_FIELDS = 3  # jnt_user per joint: d0, d1, R (eq. 169), read by the passive callback
+FRICTION_FIELD = "wamrc_friction"  # custom numeric: d0, d1, R per joint (eq. 169), read by the callback
 LINK_RADIUS = 0.03
 JOINT_RADIUS = 0.045
 COLOURS = ("0.55 0.58 0.62 1", "0.85 0.55 0.25 1")
@@ -127,7 +127,6 @@ def mjcf(robot: Robot, options: PlantOptions = PlantOptions()) -> str:
         f'gravity="{_numbers(robot.gravity)}">',
         '    <flag contact="disable"/>',
         "  </option>",
-        f'  <size nuser_jnt="{FRICTION_USER_FIELDS}"/>',
         "  <default>",
         '    <default class="visual"><geom contype="0" conaffinity="0" group="1"/></default>',
         "  </default>",
@@ -172,7 +171,6 @@ def mjcf(robot: Robot, options: PlantOptions = PlantOptions()) -> str:
             joint.append('limited="false"')
         if options.rotor_inertia and link.rotor_inertia:
             joint.append(f'armature="{_numbers([link.rotor_inertia])}"')
-        joint.append(f'user="{_numbers([0.0, 0.0, link.transmission or 0.0])}"')
         lines.append(f"{indent}  <joint {' '.join(joint)}/>")
         if options.visual:
             colour = COLOURS[n % 2]
@@ -183,5 +181,8 @@ def mjcf(robot: Robot, options: PlantOptions = PlantOptions()) -> str:
     for _ in robot.links:
         indent = indent[:-2]
         lines.append(f"{indent}</body>")
-    lines += ["  </worldbody>", "</mujoco>", ""]
+    friction = [value for link in robot.links for value in (0.0, 0.0, link.transmission or 0.0)]
+    lines += ["  </worldbody>", "  <custom>",
+              f'    <numeric name="{FRICTION_FIELD}" size="{len(friction)}" data="{_numbers(friction)}"/>',
+              "  </custom>", "</mujoco>", ""]
     return "\n".join(lines)

@@ -1,0 +1,106 @@
+"""`python -m wamrc design`: the LMI gains of the repetitive controller (or given gains) and
+their independent stability checks (wamrc.design, wamrc.stability)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+
+from wamrc.design import Design, DesignError, DesignSpec, check_gains, design_gains
+from wamrc.gains import RepetitiveGains
+from wamrc.stability import LoopSpec, StabilityCheckError, StabilityReport
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--beta", type=float, default=0.1,
+                        help="required decay rate beta [1/s] (eq. 151; thesis 0.1)")
+    parser.add_argument("--wc", type=float, default=20.0 * math.pi,
+                        help="RC low-pass cut-off [rad/s] (eq. 137; thesis 20 pi)")
+    parser.add_argument("--period", type=float, default=1.0,
+                        help="reference period L_Ref [s]; the delay L follows from eq. 139")
+    parser.add_argument("--sample-time", type=float, default=1e-3,
+                        help="sample time of the implementation [s] (default 1 ms)")
+    parser.add_argument("--state-weight", type=_triple, default=(0.0, 0.0, 10.0),
+                        metavar="E1,E2,E3", help="diagonal of E (eq. 168; thesis 0,0,10)")
+    parser.add_argument("--input-weight", type=float, default=1e-4, help="F (thesis 1e-4)")
+    parser.add_argument("--solver", choices=("CLARABEL", "SCS"), default="CLARABEL")
+    parser.add_argument("--gains", type=_triple, metavar="KP,KD,KRC",
+                        help="check these gains instead of designing (thesis: -8.90e3,-3.03e2,2.38e3)")
+
+
+def main(args: argparse.Namespace) -> int:
+    try:
+        loop = LoopSpec.from_period(period=args.period, wc=args.wc, sample_time=args.sample_time)
+        spec = DesignSpec(loop=loop, beta=args.beta, state_weight=args.state_weight,
+                          input_weight=args.input_weight, solver=args.solver)
+        print(f"loop: wc = {loop.wc:.6g} rad/s, L_Ref = {args.period:g} s -> L = {loop.delay:.6f} s "
+              f"(eq. 139), Ts = {loop.sample_time:g} s, D = {loop.delay_samples} samples; "
+              f"beta = {spec.beta:g} 1/s", flush=True)
+        started = time.perf_counter()
+        if args.gains is not None:
+            print("checking the given gains (roots of the delay equation, 1 kHz loop) ...", flush=True)
+            gains = RepetitiveGains(*args.gains)
+            report = check_gains(gains, spec)
+            print(_format_gains(gains))
+        else:
+            print(f"solving the LMI of eq. 166 with {spec.solver} and checking the gains ...",
+                  flush=True)
+            design = design_gains(spec)
+            report = design.stability
+            print(_format_design(design))
+        print(_format_report(report))
+        print(f"({time.perf_counter() - started:.1f} s)")
+    except (DesignError, StabilityCheckError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    return 0 if report.ok else 1
+
+
+def _triple(text: str) -> tuple[float, float, float]:
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"expected three comma-separated numbers, got {text!r}")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(f"not numbers: {text!r}") from error
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"not finite: {text!r}")
+    return values  # type: ignore[return-value]
+
+
+def _format_gains(gains: RepetitiveGains) -> str:
+    k1, k2, k3 = gains.kbar
+    return (f"gains: KP = {gains.kp:.6e} 1/s^2, KD = {gains.kd:.6e} 1/s, Krc = {gains.krc:.6e} 1/s^2\n"
+            f"       Kbar = [{k1:.6e}, {k2:.6e}, {k3:.6e}] (eq. 144)")
+
+
+def _format_design(design: Design) -> str:
+    c = design.certificate
+    return "\n".join([
+        _format_gains(design.gains),
+        f"solver: {design.solver}, status {design.status}, {design.solve_seconds:.2f} s",
+        f"certificate: certified E[J] = trace(P) = {c.cost_bound:.9g} (lambda = 1)",
+        f"  max eig of eq. 166 = {c.lmi_max_eigenvalue:.3e} (< 0)",
+        f"  min eig W = {c.w_min_eigenvalue:.3e}, cond W = {c.w_condition:.3e}",
+        f"  min eig S = {c.s_min_eigenvalue:.3e}, cond S = {c.s_condition:.3e}",
+    ])
+
+
+def _format_report(report: StabilityReport) -> str:
+    lines = ["continuous loop (delay equation, eq. 146): rightmost roots"]
+    for root in report.rightmost_roots:
+        pair = f" +- {root.imag:.6f}j" if root.imag > 0 else ""
+        lines.append(f"  {root.real:+.6f}{pair}")
+    sizes = ", ".join(str(c.collocation_size) for c in report.convergence)
+    lines.append(f"  collocation sizes {sizes}; relative residual {report.characteristic_residual:.1e}")
+    verdict = "meets" if report.meets_decay else "FAILS"
+    lines.append(f"  decay rate {report.decay_rate:.6f} 1/s ({verdict} beta = {report.required_decay:g})")
+    z = report.sampled_dominant
+    verdict = "stable" if report.sampled_stable else "UNSTABLE"
+    lines.append(f"sampled loop (Ts = {report.loop.sample_time:g} s, {3 + 2 * report.loop.delay_samples} "
+                 f"states): spectral radius {report.sampled_radius:.9f} at z = {z.real:.6f} +- "
+                 f"{abs(z.imag):.6f}j ({verdict})")
+    return "\n".join(lines)
