@@ -96,5 +96,6 @@ def summary(folder: Path, name: str) -> list[str]:
     return [f"{file_name:<{width}} {(folder / file_name).stat().st_size:>7} bytes  {contents[file_name]}"
             for file_name in file_names(name)]
 
+
 if __name__ == "__main__":
     sys.exit(main())

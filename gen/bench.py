@@ -42,7 +42,7 @@ BUILD_DIR = REPOSITORY / "build" / "bench"
 HERE = Path(__file__).resolve().parent
 HARNESS_C = HERE / "bench_harness.c"
 PINOCCHIO_CPP = HERE / "bench_pinocchio.cpp"
-QUANTITIES = ("inverse_dynamics", "mass_matrix", "coriolis", "gravity")
+QUANTITIES = ("inverse_dynamics", "mass_matrix", "coriolis", "gravity")  # bench_harness.c's order
 OPTIMISATION = ["-O3", "-march=x86-64-v3", "-DNDEBUG"]
 PINOCCHIO_DEFINES = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
                      "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12"]
@@ -51,6 +51,8 @@ GENERATION_TARGETS = {"wam7": 10.0, 12: 60.0}
 
 
 def _prefix() -> Path:
+    """Pinocchio's install prefix, imported only when Pinocchio's side is built (--skip-pinocchio
+    needs no Pinocchio)."""
     from gen.bench_models import PREFIX
 
     return PREFIX
@@ -85,6 +87,8 @@ def pinocchio_object(build_dir: Path) -> Path:
 
 @dataclass(frozen=True)
 class Harness:
+    """A linked benchmark executable, with the Pinocchio model and random states it reads."""
+
     robot: Robot
     executable: Path
     model_text: Path
@@ -133,11 +137,13 @@ def build_harness(model: SymbolicModel, build_dir: Path, pin_object: Path | None
 
 
 def check_agreement(harness: Harness) -> dict[str, float]:
+    """Max relative difference ours vs Pinocchio per quantity, over all the harness' states."""
     output = _run([str(harness.executable), "check", str(harness.model_text), str(harness.states)]).stdout
     return {name: float(value) for name, value in (line.split() for line in output.splitlines())}
 
 
 def wall_time(harness: Harness, side: str, quantity: str, calls: int) -> float:
+    """Wall ns per call of one side ("ours" or "pinocchio") over `calls` calls."""
     output = _run([str(harness.executable), "time", side, quantity, str(harness.model_text),
                    str(harness.states), str(calls)]).stdout
     return float(output.split()[0])
@@ -168,7 +174,8 @@ def generation_time(robot_argument: str, out_dir: Path) -> float:
     return time.perf_counter() - started
 
 
-def run_time_table(args) -> None:
+def run_time_table(args: argparse.Namespace) -> None:
+    """Print the run-time table (ours vs Pinocchio, per robot and quantity)."""
     build_dir = Path(args.build_dir)
     build_dir.mkdir(parents=True, exist_ok=True)
     pin_object = None if args.skip_pinocchio else pinocchio_object(build_dir)
@@ -208,7 +215,8 @@ def run_time_table(args) -> None:
           f"instructions: callgrind, {args.valgrind_calls} calls; ratio = ours / Pinocchio (target <= {TARGET_RATIO})")
 
 
-def run_generation_table(args) -> None:
+def run_generation_table(args: argparse.Namespace) -> None:
+    """Print the generation times (wam7 cold, synthetic 3..max_ndof chains)."""
     from gen.bench_models import synthetic_robot_file
 
     with tempfile.TemporaryDirectory(prefix="gen-bench-generation-") as scratch:
@@ -226,6 +234,7 @@ def run_generation_table(args) -> None:
 
 
 def parser() -> argparse.ArgumentParser:
+    """The command line of `python -m gen.bench`."""
     result = argparse.ArgumentParser(
         prog="python -m gen.bench",
         description="Time the generated C against Pinocchio's C++ (wall ns/call, callgrind instructions/call) "
@@ -246,6 +255,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; return the exit status."""
     args = parser().parse_args(argv)
     if not args.skip_runtime:
         run_time_table(args)

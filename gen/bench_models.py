@@ -1,15 +1,15 @@
 """Pinocchio models for the benchmark (gen.bench), and synthetic robot files for timing the
 generator.
 
-Panda and UR5 come from example-robot-data's URDFs (the Panda without its hand and fingers, so
-that link 7 is the bare arm link of gen/robots/panda.toml); every other robot is built from its
-robot file: DH constant parts from gen.geometry at q = 0, revolute/prismatic z joints.
+Panda and UR5 come from example-robot-data's URDFs (gen.urdf_models; the Panda without its hand
+and fingers, so that link 7 is the bare arm link of gen/robots/panda.toml); every other robot is
+built from its robot file: DH constant parts from gen.geometry at q = 0, revolute/prismatic z
+joints.
 """
 
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
 import numpy as np
@@ -19,44 +19,21 @@ import sympy as sp
 from gen.geometry import link_transform
 from gen.robot import Robot
 from gen.symbolic import SYMPY
+from gen.urdf_models import panda_arm_urdf_model, ur5_urdf_model
 
-PREFIX = Path(pin.__file__).parents[4]  # site-packages/cmeel.prefix
-URDFS = {
-    "panda": (PREFIX / "share/example-robot-data/robots/panda_description/urdf/panda.urdf",
-              ("panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger")),
-    "ur5": (PREFIX / "share/example-robot-data/robots/ur_description/urdf/ur5_robot.urdf", ()),
-}
+PREFIX = Path(pin.__file__).parents[4]  # site-packages/cmeel.prefix: Pinocchio's headers and libraries
+URDF_MODELS = {"panda": (panda_arm_urdf_model, "URDF panda.urdf without hand"),
+               "ur5": (ur5_urdf_model, "URDF ur5_robot.urdf")}
 
 
 def pinocchio_model(robot: Robot) -> tuple[pin.Model, str]:
     """The Pinocchio model to benchmark against and where it came from."""
-    if robot.name in URDFS:
-        path, removed = URDFS[robot.name]
-        model = pin.buildModelFromXML(_urdf_without(path, removed))
+    if robot.name in URDF_MODELS:
+        build, source = URDF_MODELS[robot.name]
+        model = build()
         model.gravity.linear = np.array(robot.gravity, dtype=float)
-        return model, f"URDF {path.name}" + (" without hand" if removed else "")
+        return model, source
     return model_from_robot(robot), f"robot file {robot.source.name}"
-
-
-# The UR URDFs write pi/2 and pi to 12 digits (1.57079632679 is 4.9e-12 short of pi/2), which
-# alone moves the UR5's torques by ~1e-11 relative; the vendor means the exact angles.
-ROUNDED_ANGLES = {"1.57079632679": repr(math.pi / 2), "-1.57079632679": repr(-math.pi / 2),
-                  "3.14159265359": repr(math.pi), "-3.14159265359": repr(-math.pi)}
-
-
-def _urdf_without(path: Path, removed: tuple[str, ...]) -> str:
-    """The URDF text without the `removed` links (and their joints), angles made exact."""
-    root = ElementTree.parse(path).getroot()
-    for origin in root.iter("origin"):
-        if origin.get("rpy"):
-            origin.set("rpy", " ".join(ROUNDED_ANGLES.get(v, v) for v in origin.get("rpy").split()))
-    for element in list(root):
-        if element.tag == "link" and element.get("name") in removed:
-            root.remove(element)
-        elif element.tag == "joint" and {element.find("parent").get("link"),
-                                         element.find("child").get("link")} & set(removed):
-            root.remove(element)
-    return ElementTree.tostring(root, encoding="unicode")
 
 
 def _constant_part(robot: Robot, index: int) -> pin.SE3:

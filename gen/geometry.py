@@ -55,7 +55,7 @@ def link_transform(link: Link, convention: str, q: Any, backend: Backend) -> Any
     if not link.revolute:
         d = d + q
     if convention == "modified":
-        # Craig: T = Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i)
+        # Craig (Introduction to Robotics, eq. 3.6): T = Rx(alpha_{i-1}) Tx(a_{i-1}) Rz(theta_i) Tz(d_i)
         return backend.matrix([
             [ct, -st, 0, a],
             [st * ca_, ct * ca_, -sa, -sa * d],

@@ -31,12 +31,20 @@ class SymbolicModel:
 
     @property
     def name(self) -> str:
-        """The emitted name: robot name, with `_params` for the run-time-parameter variant."""
-        return f"{self.robot.name}_params" if self.runtime_parameters else self.robot.name
+        """The emitted name (see `model_name`)."""
+        return model_name(self.robot, self.runtime_parameters)
+
+
+def model_name(robot: Robot, runtime_parameters: bool) -> str:
+    """The robot's name, with `_params` for the run-time-parameter variant: the generated
+    folder, the C prefix and the prefix of every Function name."""
+    return f"{robot.name}_params" if runtime_parameters else robot.name
 
 
 def build_model(robot: Robot, runtime_parameters: bool = False) -> SymbolicModel:
-    """Derive the four functions by the recursive algorithms of gen.recursive, CSE'd."""
+    """Derive the four functions by the recursive algorithms of gen.recursive (Newton-Euler for
+    V and tau, composite-rigid-body for M, composite moments for G), CSE'd; the quantities are
+    those of thesis eqs. 20-22 and 1."""
     n = robot.ndof
     q, qd, qdd = (ca.SX.sym(name, n) for name in ("q", "qd", "qdd"))
     p_sym = ca.SX.sym("p", PARAMETERS_PER_LINK * n)
@@ -49,7 +57,7 @@ def build_model(robot: Robot, runtime_parameters: bool = False) -> SymbolicModel
     qd_list, qdd_list = [qd[k] for k in range(n)], [qdd[k] for k in range(n)]
     outputs = {
         "mass_matrix": ca.vertcat(*[ca.horzcat(*row) for row in recursive.mass_matrix(states, bodies)]),
-        "coriolis": ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd_list, zero, (0.0, 0.0, 0.0))),
+        "coriolis": ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd_list, zero, recursive.ZERO)),
         "gravity": ca.vertcat(*recursive.gravity_torques(states, bodies, gravity)),
         "inverse_dynamics": ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd_list, qdd_list, gravity)),
     }
@@ -59,7 +67,7 @@ def build_model(robot: Robot, runtime_parameters: bool = False) -> SymbolicModel
         "gravity": [("q", q)],
         "inverse_dynamics": [("q", q), ("qd", qd), ("qdd", qdd)],
     }
-    prefix = f"{robot.name}_params" if runtime_parameters else robot.name
+    prefix = model_name(robot, runtime_parameters)
     functions = {}
     for quantity in QUANTITIES:
         args = inputs[quantity] + ([("p", p_sym)] if runtime_parameters else [])

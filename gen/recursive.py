@@ -193,7 +193,6 @@ class JointState:
         return (u[0], ca_ * u[1] - sa * u[2], sa * u[1] + ca_ * u[2])
 
 
-
 def _cos_sin(angle: sp.Expr) -> tuple[float, float]:
     c, s = exact_cos_sin(angle)
     return float(c), float(s)
@@ -310,7 +309,7 @@ def mass_matrix(states: Sequence[JointState], bodies: Sequence[Inertia]) -> list
         # composite j seen from frame j-1: rotate by Rx(alpha) Rz(theta), move the origin to p_j
         state = states[j]
         turned = composite[j].rotated_z(state.c, state.s, state.s * state.s, state.c * state.s)
-        composite[j - 1] = composite[j - 1] + turned.rotated(state.alpha_rotation()).translated(state.p)
+        composite[j - 1] = composite[j - 1] + turned.rotated(state.joint.alpha_rotation()).translated(state.p)
     m: list[list[Scalar]] = [[0.0] * n for _ in range(n)]
     for j in range(n):
         body = composite[j]
@@ -364,7 +363,7 @@ def base_parameters(joints: Sequence[Joint], offsets: Sequence[tuple[float, floa
     for j in reversed(range(len(grouped))):
         joint, body = joints[j], grouped[j]
         if joint.revolute:
-            # what Rz(q) leaves invariant, already in the frame before Rz(theta_0 + q)
+            # invariant under every Rz, so Rz(theta_0) need not be applied to reach frame j-1
             in_parent = Inertia(body.m, (0.0, 0.0, body.h[2]), body.yy, 0.0, 0.0, body.yy, 0.0, 0.0)
             grouped[j] = Inertia(0.0, (body.h[0], body.h[1], 0.0), body.xx - body.yy, body.xy, body.xz,
                                  0.0, body.yz, body.zz)
@@ -374,5 +373,6 @@ def base_parameters(joints: Sequence[Joint], offsets: Sequence[tuple[float, floa
             c0, s0 = offsets[j]
             in_parent = moving.rotated(((c0, -s0, 0.0), (s0, c0, 0.0), (0.0, 0.0, 1.0)))
         if j > 0:
-            grouped[j - 1] = grouped[j - 1] + in_parent.rotated(joint.alpha_rotation()).translated(joint.origin(joint.d))
+            in_parent = in_parent.rotated(joint.alpha_rotation()).translated(joint.origin(joint.d))
+            grouped[j - 1] = grouped[j - 1] + in_parent
     return grouped

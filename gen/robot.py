@@ -140,7 +140,7 @@ def _parse(path: Path, data: dict, sha256: str) -> Robot:
     return Robot(name, convention, gravity, links, path, sha256)
 
 
-def _parse_link(fields: "_Fields", row: dict, where: str) -> Link:
+def _parse_link(fields: _Fields, row: dict, where: str) -> Link:
     optional = {"transmission", "limits", "effort", "rotor_inertia"}
     required = {"joint", "a", "alpha", "d", "theta", "mass", "com", "inertia"}
     fields.no_unknown(row, required | optional, where)

@@ -16,6 +16,9 @@ import sympy as sp
 
 @dataclass(frozen=True)
 class Backend:
+    """The operations the derivation needs: matrices from rows, zeros, sin/cos, a constant from
+    an exact SymPy number, a column of symbols `prefix1..prefixN`, and the trace."""
+
     name: str
     matrix: Callable[[Sequence[Sequence[Any]]], Any]
     zeros: Callable[[int, int], Any]

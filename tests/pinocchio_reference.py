@@ -1,13 +1,15 @@
 """Test support: independent reference models in Pinocchio.
 
-Two independent paths to a Pinocchio model, neither of which uses gen.geometry:
+Two independent paths to a Pinocchio model, neither of which uses gen's geometry, kinematics or
+dynamics:
 
 * :func:`model_from_robot` builds a ``pin.Model`` from a gen Robot: joint placements from the
   DH parameters with plain numpy rotations, ``JointModelRZ`` / ``JointModelPZ``, and each link's
   ``pin.Inertia(mass, com, tensor)`` placed in its joint frame.
-* :func:`urdf_model` loads a vendor URDF from example-robot-data directly
+* :func:`gen.urdf_models.urdf_model` loads a vendor URDF from example-robot-data directly
   (``pin.buildModelFromXML``), optionally with sub-trees (the Panda's hand and fingers) removed
-  from the URDF text first, so that nothing is merged into the last arm link.
+  from the URDF text first, so that nothing is merged into the last arm link. This part lives in
+  gen.urdf_models, which imports nothing from gen, so the benchmark uses the same models.
 
 It also carries the conversion URDF link frame -> DH frame i used to write
 gen/robots/{panda,ur5}.toml (:func:`urdf_inertias_in_dh_frames`), so the committed robot files
@@ -16,31 +18,27 @@ are checked against the URDFs by the same code that converted them.
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ElementTree
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 
 from gen.robot import Link, Robot
-
-ROBOTS_SHARE = Path(pin.__file__).parents[4] / "share" / "example-robot-data" / "robots"
-PANDA_URDF = ROBOTS_SHARE / "panda_description" / "urdf" / "panda.urdf"
-UR5_URDF = ROBOTS_SHARE / "ur_description" / "urdf" / "ur5_robot.urdf"
-PANDA_HAND_LINKS = ("panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger")
+from gen.urdf_models import PANDA_URDF, panda_arm_urdf_model, ur5_urdf_model  # noqa: F401 (for the tests)
 
 
 def rot_x(angle: float) -> np.ndarray:
+    """The 3x3 rotation about x."""
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
 def rot_z(angle: float) -> np.ndarray:
+    """The 3x3 rotation about z."""
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def homogeneous(rotation: np.ndarray, translation) -> np.ndarray:
+    """The 4x4 transform [[R, t], [0, 1]]."""
     transform = np.eye(4)
     transform[:3, :3], transform[:3, 3] = rotation, translation
     return transform
@@ -76,6 +74,7 @@ def dh_constant_part(link: Link, convention: str) -> np.ndarray:
 
 
 def joint_motion(link: Link, q: float) -> np.ndarray:
+    """The joint-dependent factor of a DH row: Rz(q) (revolute) or Tz(q) (prismatic)."""
     return _rz(q) if link.revolute else _tz(q)
 
 
@@ -120,48 +119,6 @@ def model_from_robot(robot: Robot, inertias: list[pin.Inertia] | None = None) ->
         model.appendBodyToJoint(parent, in_joint_frame, pin.SE3.Identity())
         previous_constant = constant
     return model
-
-
-# The UR URDFs write the joint-origin angles pi/2 and pi to 12 significant digits
-# (1.57079632679 is 4.9e-12 short of pi/2), which alone moves the UR5's torques by ~1e-10
-# relative; these are the exact angles the vendor means (the DH table's alpha = pi/2).
-ROUNDED_ANGLES = {
-    "1.57079632679": repr(np.pi / 2), "-1.57079632679": repr(-np.pi / 2),
-    "3.14159265359": repr(np.pi), "-3.14159265359": repr(-np.pi),
-}
-
-
-def urdf_text_without(urdf: Path, removed_links: tuple[str, ...]) -> str:
-    """The URDF's XML with the named links and every joint touching them removed, and the
-    12-digit angles of joint origins (`rpy`) replaced by full-precision ones (ROUNDED_ANGLES)."""
-    tree = ElementTree.parse(urdf)
-    root = tree.getroot()
-    for origin in root.iter("origin"):
-        if origin.get("rpy"):
-            origin.set("rpy", " ".join(ROUNDED_ANGLES.get(v, v) for v in origin.get("rpy").split()))
-    for element in list(root):
-        if element.tag == "link" and element.get("name") in removed_links:
-            root.remove(element)
-        elif element.tag == "joint" and (
-            element.find("parent").get("link") in removed_links
-            or element.find("child").get("link") in removed_links
-        ):
-            root.remove(element)
-    return ElementTree.tostring(root, encoding="unicode")
-
-
-def urdf_model(urdf: Path, removed_links: tuple[str, ...] = ()) -> pin.Model:
-    """Pinocchio's own URDF parser on the vendor file (fixed-joint children are merged into
-    their parent body, which is why the Panda hand must be removed before parsing)."""
-    return pin.buildModelFromXML(urdf_text_without(urdf, removed_links))
-
-
-def panda_arm_urdf_model() -> pin.Model:
-    return urdf_model(PANDA_URDF, PANDA_HAND_LINKS)
-
-
-def ur5_urdf_model() -> pin.Model:
-    return urdf_model(UR5_URDF)
 
 
 def urdf_to_dh_transforms(robot: Robot, model: pin.Model, q) -> list[np.ndarray]:

@@ -217,7 +217,7 @@ def test_vendor_robot_equals_pinocchio_from_urdf(name, urdf_model, ours, backend
     before parsing, so nothing is merged into link 7; see test_robot_files_match_urdf). UR5:
     the URDF's zero pose is the DH zero pose and its joint angles are q (checked there too),
     so q is passed unchanged; its 12-digit pi/2 in joint origins is read as pi/2
-    (pinocchio_reference.ROUNDED_ANGLES)."""
+    (gen.urdf_models.ROUNDED_ANGLES)."""
     robot = load(name)
     states = random_states(robot, seed=5)
     values = ours.values(backend, robot, states)

@@ -35,9 +35,9 @@ def dynamics(wam, tmp_path_factory):
 
 
 def periodic_from_start() -> JointTrajectory:
-    """Trajectory B's pose and oscillations (eqs. 188-194) without the blends."""
+    """Trajectory A (eqs. 181-187) without the blends: joint 2 oscillates about the held pose."""
     offsets = (0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 0.0)
-    amplitudes = (0.0, 0.3, 0.2, 0.0, 0.0, 0.0, 0.0)
+    amplitudes = (0.0, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0)
     return JointTrajectory(tuple(PeriodicReference(period=1.0, offset=o, amplitude=a)
                                  for o, a in zip(offsets, amplitudes)))
 

@@ -1,8 +1,10 @@
-"""`python -m gen` through subprocess: writing, --check, determinism across processes, and bad
-robot files (one-line `error: file: field: reason`, exit 2, nothing written, no traceback)."""
+"""`python -m gen` through subprocess: writing (a summary line per file), --check, determinism
+across processes, bad robot files (one-line `error: file: field: reason`, exit 2, nothing
+written, no traceback) and output folders that cannot be written (one line, exit 2)."""
 
 from __future__ import annotations
 
+import errno
 import os
 import subprocess
 import sys
@@ -10,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+import gen.emit.folder
+from gen.__main__ import main
 from gen.emit import file_names
 
 VALID = """\
@@ -63,6 +67,7 @@ def test_usage():
     assert result.returncode == 0
     words = " ".join(result.stdout.split())
     assert words.startswith("usage: python -m gen [-h] [--out DIR] [--check] [--runtime-parameters] NAME|FILE")
+    assert "exit status: 0 written or up to date; 1 --check found differences; 2 bad robot file" in words
 
 
 def test_writes_a_robot_file_and_checks_it(tmp_path):
@@ -71,7 +76,13 @@ def test_writes_a_robot_file_and_checks_it(tmp_path):
     out = tmp_path / "out"
     result = run_gen(robot, "--out", out)
     assert (result.returncode, result.stderr) == (0, "")
-    assert result.stdout == f"wrote {out / 'twolink'}\n"
+    first, *summary = result.stdout.splitlines()
+    assert first == f"wrote {out / 'twolink'}"
+    assert [line.split()[0] for line in summary] == file_names("twolink")
+    for line in summary:
+        name, size, unit = line.split()[:3]
+        assert (int(size), unit) == ((out / "twolink" / name).stat().st_size, "bytes")
+    assert "Operations: " in summary[file_names("twolink").index("twolink_gravity.casadi")]
     assert sorted(p.name for p in (out / "twolink").iterdir()) == sorted(file_names("twolink"))
     result = run_gen(robot, "--out", out, "--check")
     assert (result.returncode, result.stdout) == (0, f"{out / 'twolink'} is up to date\n")
@@ -124,3 +135,29 @@ def test_a_missing_robot_file_is_a_one_line_error(tmp_path):
     result = run_gen(tmp_path / "nowhere.toml", "--out", tmp_path / "out")
     assert result.returncode == 2
     assert result.stderr == f"error: {tmp_path / 'nowhere.toml'}: file: No such file or directory\n"
+
+
+def test_an_output_folder_that_is_a_file_is_a_one_line_error(tmp_path):
+    robot = tmp_path / "twolink.toml"
+    robot.write_text(VALID)
+    not_a_folder = tmp_path / "out"
+    not_a_folder.write_text("a file, not a folder\n")
+    for out in (not_a_folder, not_a_folder / "sub"):
+        result = run_gen(robot, "--out", out)
+        assert (result.returncode, result.stdout) == (2, "")
+        assert result.stderr.startswith(f"error: {out}: ") and result.stderr.count("\n") == 1
+        assert "Traceback" not in result.stderr
+    assert not_a_folder.read_text() == "a file, not a folder\n"
+
+
+def test_permission_denied_is_a_one_line_error(tmp_path, monkeypatch, capsys):
+    """Tests may run as root, which chmod cannot stop, so the refusal is simulated where the
+    staging folder is created."""
+    def refuse(prefix: str, dir: Path) -> str:
+        raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(dir))
+
+    monkeypatch.setattr(gen.emit.folder.tempfile, "mkdtemp", refuse)
+    assert main(["planar1", "--out", str(tmp_path)]) == 2
+    captured = capsys.readouterr()
+    assert (captured.out, captured.err) == ("", f"error: {tmp_path}: Permission denied\n")
+    assert list(tmp_path.iterdir()) == []

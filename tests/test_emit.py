@@ -9,6 +9,7 @@ import hashlib
 import json
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import casadi as ca
@@ -289,6 +290,27 @@ def test_a_failed_first_generation_leaves_nothing(tmp_path, monkeypatch):
     with pytest.raises(OSError):
         emit(build_model(load("planar1")), tmp_path)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_next_run_removes_what_a_killed_run_left_behind(tmp_path):
+    """A run killed mid-write leaves its staging (and possibly set-aside) folder; the next run
+    deletes those of processes that are gone and keeps those of a live process."""
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        abandoned = [tmp_path / f".planar1.new-{dead.pid}-a1b2c3", tmp_path / f".planar1.old-{dead.pid}-a1b2c3"]
+        in_progress = tmp_path / f".planar1.new-{live.pid}-d4e5f6"
+        other_robot = tmp_path / f".planar2.new-{dead.pid}-a1b2c3"
+        for folder in (*abandoned, in_progress, other_robot):
+            folder.mkdir()
+            (folder / "planar1_dynamics.h").write_text("/* half written */\n")
+        emit(build_model(load("planar1")), tmp_path)
+        assert sorted(path.name for path in tmp_path.iterdir()) == sorted(
+            ["planar1", in_progress.name, other_robot.name])
+    finally:
+        live.kill()
+        live.wait()
 
 
 @pytest.mark.parametrize("value", [0.1, -9.81, 1.0 / 3.0, 2e-05, 1e300, 5e-324, -0.0, 123456789.0, 1e16])

@@ -154,3 +154,14 @@ def test_visual_geoms_carry_no_mass():
 def test_mjcf_is_deterministic():
     robot = load("wam7")
     assert mjcf(robot) == mjcf(robot)
+
+
+def test_friction_callback_leaves_other_models_alone():
+    """The passive callback is process-global; models without our friction field are untouched."""
+    Plant(load("wam7")).set_friction(0.1, 0.1)  # installs the callback
+    model = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><body><joint axis="0 0 1"/><geom size="0.1" mass="1"/></body></worldbody></mujoco>')
+    data = mujoco.MjData(model)
+    data.qvel[:] = 2.0
+    mujoco.mj_forward(model, data)
+    assert not data.qfrc_passive.any()

@@ -102,3 +102,20 @@ def test_angle_strings_are_exact(tmp_path):
     (link,) = load(path).links
     assert link.alpha == -3 * sp.pi / 4
     assert link.theta == sp.Float(1.5707963267948966, 17) and link.theta != sp.pi / 2
+
+
+def test_vector_items_are_checked_one_by_one(tmp_path):
+    """Zeros are numbers like any other; a bad item is named with its index."""
+    text = (BAD / "zero_mass.toml").read_text().replace("mass = 0", "mass = 1.0")
+    text = text.replace("com = [0.0, 0.0, 0.0]", "com = [0, 0.0, 0]")
+    path = tmp_path / "vector.toml"
+    path.write_text(text)
+    (link,) = load(path).links
+    assert link.com == (0.0, 0.0, 0.0) and all(isinstance(value, float) for value in link.com)
+    com = re.search(r"com = \[([^\]]*)\]", text)
+    items = [item.strip() for item in com.group(1).split(",")]
+    for k, bad in ((1, '"0"'), (2, "true"), (0, "inf")):
+        path.write_text(text.replace(com.group(0), "com = [" + ", ".join(items[:k] + [bad] + items[k + 1:]) + "]"))
+        with pytest.raises(RobotFileError) as caught:
+            load(path)
+        assert caught.value.field == f"link[1].com[{k}]", str(caught.value)

@@ -88,7 +88,10 @@ class Experiment:
 
 @dataclass
 class Rollout:
-    """The sampled signals of one rollout (controller samples t_k = k Ts, arrays K x N)."""
+    """The sampled signals of one rollout (controller samples t_k = k Ts, arrays K x N): q, qd
+    as sampled by the controller, its nu and the torque tau_c it applied until t_(k+1).
+    `info`: engine, integrator, timestep, plant_steps, controller_samples, cpu_time_s and
+    samples_at_joint_limits."""
 
     time: np.ndarray
     reference: np.ndarray
@@ -250,6 +253,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--integrator", choices=("Euler", "implicitfast", "RK4"), default=SIMULATION_OPTIONS.integrator,
                         help="MuJoCo integrator of the plant (default %(default)s, 100 us step)")
     parser.add_argument("--engine", choices=ENGINES, default="c", help="closed loop in C (default) or Python")
+    parser.add_argument("--generated", default=None, metavar="DIR",
+                        help="folder of the generated run-time-parameter C (default generated/wam7_params)")
     parser.add_argument("--out", type=Path, default=Path("results/case2"), help="output folder")
 
 
@@ -259,7 +264,9 @@ def main(args: argparse.Namespace) -> int:
     except ValueError as error:
         raise SystemExit(f"python -m wamrc case2: {error}") from None
     options = PlantOptions(integrator=args.integrator, visual=False)
-    rollout = run(experiment, engine=args.engine, plant_options=options)
+    robot = load("wam7")
+    rollout = run(experiment, robot, engine=args.engine, plant_options=options,
+                  dynamics=load_dynamics(robot, args.generated))
     out_dir = args.out / experiment.name
     json_path, _ = write_metrics(rollout, out_dir)
     plot_rollout(rollout, out_dir, experiment.controller, experiment.name)

@@ -25,9 +25,19 @@ history: E[lambda x0^T P x0] = trace(W^-1), written as the LMI [[Z, I], [I, W]] 
 objective trace(Z). This is the guaranteed-cost design of Boyd et al. (1994, sec. 7.2.1),
 i.e. eq. 167 with its intended meaning (the smallest certified cost), not a new criterion.
 Why this normalisation: trace(W^-1) is strictly convex in W, so the optimal W is unique, and
-the cost is non-homogeneous, so the solution is attained and finite (W >= I, a bound on
-trace(W) or on the gains would each keep a linear objective with a possibly flat optimum and
-an arbitrary unit of W; here the only unit is the one of the cost bound, lambda = 1).
+the cost is non-homogeneous, so the solution is attained and finite; the only unit is the one
+of the cost bound (lambda = 1). The alternatives were tried: min lambda with W >= I fixes an
+arbitrary unit of W (rad vs rad/s) and, unscaled, leaves W unbounded (cond W ~ 2e5, Clarabel
+and SCS disagree); trace(W) = 1 has the same arbitrariness. Caveat, measured: with the thesis'
+weights (E penalises only x_rc, F = 1e-4) the certified cost is very flat in the gains — a
+relative change of 1e-4 in Kbar changes trace(P) by ~1e-5 — so the gains are reproducible to
+1e-6 only if both solvers are driven to 1e-12: Clarabel at its default-like gap 1e-10 stops
+~1e-4 away along the flat valley; with gap 1e-12 and tightened iterative refinement
+(`SOLVER_SETTINGS`) it agrees with SCS (eps 1e-12, self-consistent with eps 1e-13 to 3e-10) to
+7e-7 in the gains and 2e-10 in trace(P). SCS needs the delayed row balanced (`reduced_lmi`) and
+its Anderson acceleration off. The design at the thesis
+settings has larger gains than the thesis' (Krc ~ 1.1e5 vs 2.38e3); the thesis' gains are
+feasible but certify trace(P) ~ 41 against ~ 2.3 (`certify_gains`).
 
 Reduction of S (exact). Abar_d = wc e3 c^T with c = (-1, 0, 1) has rank one (only
 x_rc - x1 is delayed, eq. 138), so the (1,2) block of eq. 166 is e^{beta L} wc e3 v^T, v = W c.
@@ -40,7 +50,8 @@ with the scalar mu = v^T S^-1 v > 0,
     [ F Y                                                             0    -lambda    0     ]
     [ E W                                                             0     0   -lambda I   ]
 
-(`reduced_lmi`), and S = v v^T / mu + delta I (small delta > 0) then satisfies eq. 166 itself;
+(`reduced_lmi`, solved with its second row and column scaled by e^{beta L} wc, which SCS
+needs to converge), and S = v v^T / mu + delta I (small delta > 0) then satisfies eq. 166 itself;
 the certificate reports eq. 166 evaluated at that S (`lmi_blocks`). The thesis' 3x3 S is
 rank-one at the optimum (two eigenvalues pinned at the margin), which makes the full problem
 degenerate: Clarabel stalls ("almost solved") and the gains drift by 1e-2 between tolerances.
@@ -66,7 +77,7 @@ from wamrc.gains import RepetitiveGains
 from wamrc.stability import LoopSpec, StabilityCheckError, StabilityReport, check_gains as _check
 
 MARGIN = 1e-7
-"""Strictness margin of the LMIs (eq. 166 <= -MARGIN I, S >= MARGIN I), scaled coordinates."""
+"""Strictness margin: the reduced eq. 166 <= -MARGIN I in the scaled coordinates."""
 
 
 MAX_BETA_DELAY = 8.0
@@ -113,14 +124,19 @@ class DesignSpec:
 
 
 SOLVER_SETTINGS: dict[str, dict[str, float | int]] = {
-    "CLARABEL": {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "max_iter": 500},
-    "SCS": {"eps_abs": 1e-11, "eps_rel": 1e-11, "max_iters": 2_000_000, "acceleration_lookback": 20},
+    "CLARABEL": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12, "max_iter": 500,
+                 "static_regularization_constant": 1e-10, "iterative_refinement_reltol": 1e-14,
+                 "iterative_refinement_abstol": 1e-14, "iterative_refinement_max_iter": 50},
+    "SCS": {"eps_abs": 1e-12, "eps_rel": 1e-12, "max_iters": 3_000_000, "acceleration_lookback": 0},
 }
-"""Tight tolerances for the design (Clarabel reaches them; SCS does not, see README/report)."""
+"""Tolerances at which Clarabel and SCS agree on the gains to 1e-6 (module doc). SCS's Anderson acceleration makes it diverge or stall on
+this LMI depending on rounding-level changes of the data, so it is switched off (lookback 0);
+plain ADMM needs eps 1e-12 for its solution to satisfy the margin (at 1e-9 eq. 166 is violated
+by 4e-5) and converges in ~20 s."""
 
 FIXED_GAIN_SETTINGS: dict[str, dict[str, float | int]] = {
     "CLARABEL": {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7, "max_iter": 500},
-    "SCS": {"eps_abs": 1e-7, "eps_rel": 1e-7, "max_iters": 2_000_000},
+    "SCS": {"eps_abs": 1e-7, "eps_rel": 1e-7, "max_iters": 1_000_000, "acceleration_lookback": 0},
 }
 """With Kbar fixed the optimum is far less regular (cond W ~ 1e6 for the thesis gains);
 Clarabel stalls below 1e-8, so `certify_gains` asks for 1e-7 with a wider margin."""
@@ -136,7 +152,9 @@ class Certificate:
     lmi_max_eigenvalue: largest eigenvalue of eq. 166 (< 0); w_min_eigenvalue,
     s_min_eigenvalue: smallest eigenvalues of W and S (> 0); w_condition, s_condition: their
     condition numbers; cost_bound: trace(P) = the certified E[J] (lambda = 1).
-    P = W^-1 and Q = P S P are the matrices of the functional (147).
+    P = W^-1 and Q = P S P are the matrices of the functional (147). S = W c c^T W / mu +
+    (MARGIN/2) T T^T is rank one plus the margin by construction (module doc), so its
+    condition number is huge by design, not a numerical defect.
     """
 
     W: np.ndarray
@@ -182,15 +200,17 @@ def lmi_blocks(a_bar: np.ndarray, a_bar_d: np.ndarray, b_bar: np.ndarray, e: np.
 
 
 def reduced_lmi(a_bar: np.ndarray, b_bar: np.ndarray, c: np.ndarray, e3: np.ndarray,
-                e: np.ndarray, f: np.ndarray, beta: float, delay: float, wc: float, w, y, mu):
-    """The blocks of eq. 166 with S eliminated (module doc), lambda = 1; w, y, mu may be cvxpy
-    expressions (then pass the result to cvxpy.bmat)."""
+                e: np.ndarray, f: np.ndarray, beta: float, delay: float, wc: float, w, y, nu):
+    """The blocks of eq. 166 with S eliminated (module doc), lambda = 1, balanced: the second
+    row and column are multiplied by g = e^{beta L} wc and nu = g^2 mu, so that
+    [[He{Abar W + Bbar Y} + 2 beta W + nu e3 e3^T, g W c, ...], [g c^T W, -nu, ...], ...].
+    w, y, nu may be cvxpy expressions (then pass the result to cvxpy.bmat)."""
     closed = a_bar @ w + b_bar @ y
-    delayed = math.exp(2.0 * beta * delay) * wc * wc * (e3 @ e3.T)
+    g = math.exp(beta * delay) * wc
     ne = e.shape[0]
     return [
-        [closed + closed.T + 2.0 * beta * w + mu * delayed, w @ c, y.T @ f.T, w @ e.T],
-        [c.T @ w, -mu * np.eye(1), np.zeros((1, 1)), np.zeros((1, ne))],
+        [closed + closed.T + 2.0 * beta * w + nu * (e3 @ e3.T), g * (w @ c), y.T @ f.T, w @ e.T],
+        [g * (c.T @ w), -nu * np.eye(1), np.zeros((1, 1)), np.zeros((1, ne))],
         [f @ y, np.zeros((1, 1)), -np.eye(1), np.zeros((1, ne))],
         [e @ w, np.zeros((ne, 1)), np.zeros((ne, 1)), -np.eye(ne)],
     ]
@@ -216,38 +236,43 @@ def _solve(spec: DesignSpec, kbar: tuple[float, float, float] | None = None) -> 
     inverse = np.linalg.inv(scaling)
 
     w = cp.Variable((3, 3), symmetric=True, name="W")
-    mu = cp.Variable(name="mu")
-    z = cp.Variable((3, 3), symmetric=True, name="Z")
+    nu = cp.Variable(name="nu")
     y = cp.Variable((1, 3), name="Y") if kbar is None else (np.array([kbar]) @ scaling) @ w
+    z = cp.Variable((3, 3), symmetric=True, name="Z")
     lmi = cp.bmat(reduced_lmi(inverse @ a_bar @ scaling, inverse @ b_bar, scaling.T @ c,
                               inverse @ e3, e @ scaling, f, spec.beta, loop.delay, loop.wc,
-                              w, y, mu))
+                              w, y, nu))
     bound = cp.bmat([[z, inverse.T], [inverse, w]])
     margin = MARGIN if kbar is None else FIXED_GAIN_MARGIN
     constraints = [(lmi + lmi.T) / 2.0 << -margin * np.eye(lmi.shape[0]),
-                   (bound + bound.T) / 2.0 >> 0]
+                   bound >> 0]
     problem = cp.Problem(cp.Minimize(cp.trace(z)), constraints)
     started = time.perf_counter()
+    settings = SOLVER_SETTINGS if kbar is None else FIXED_GAIN_SETTINGS
     try:
-        settings = SOLVER_SETTINGS if kbar is None else FIXED_GAIN_SETTINGS
         problem.solve(solver=spec.solver, **settings[spec.solver])
-    except cp.error.SolverError as error:
-        raise DesignError(f"solver: {spec.solver} failed on the LMI of eq. 166 ({error})") from error
+        status = problem.status
+    except cp.error.SolverError:
+        status = "solver_error"
     seconds = time.perf_counter() - started
-    status = problem.status
     subject = "" if kbar is None else f" with Kbar fixed at {kbar}"
-    if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
-        raise DesignError(
-            f"beta: the LMI of eq. 166{subject} is infeasible for beta = {spec.beta}, "
-            f"wc = {loop.wc:.6g}, L = {loop.delay:.6g} (solver {spec.solver}: {status}); "
-            "lower beta")
     if status != cp.OPTIMAL:
+        best = _best_margin(lmi, bound)
+        if best is not None and best < margin:
+            raise DesignError(
+                f"beta: the LMI of eq. 166{subject} is infeasible for beta = {spec.beta}, "
+                f"wc = {loop.wc:.6g}, L = {loop.delay:.6g}: its largest margin is {best:.3e} "
+                f"< {margin:.0e} ({spec.solver}: {status}); lower beta")
+        feasibility = (f"it is feasible (margin {best:.3e})" if best is not None else
+                       "its feasibility could not be decided either; beta may be too large")
         raise DesignError(
-            f"solver: {spec.solver} returned status {status!r} for the LMI of eq. 166{subject}")
+            f"solver: {spec.solver} returned status {status!r} for the LMI of eq. 166{subject} "
+            f"at beta = {spec.beta}; {feasibility}")
     w_scaled = (w.value + w.value.T) / 2.0
     y_scaled = np.asarray(y.value).reshape(1, 3)
     v = w_scaled @ (scaling.T @ c)
-    s_scaled = v @ v.T / float(mu.value) + 0.5 * margin * np.eye(3)
+    mu = float(nu.value) / (math.exp(spec.beta * loop.delay) * loop.wc) ** 2
+    s_scaled = v @ v.T / mu + 0.5 * margin * np.eye(3)
     certificate = _certificate(scaling @ w_scaled @ scaling.T, scaling @ s_scaled @ scaling.T,
                                y_scaled @ scaling.T, spec, a_bar, a_bar_d, b_bar, e, f)
     if not certificate.lmi_max_eigenvalue < 0.0:
@@ -255,6 +280,20 @@ def _solve(spec: DesignSpec, kbar: tuple[float, float, float] | None = None) -> 
             f"solver: the {spec.solver} solution{subject} is not a certificate: eq. 166 at "
             f"S = W c c^T W / mu has eigenvalue {certificate.lmi_max_eigenvalue:.3e} >= 0")
     return _Solution(status=status, seconds=seconds, certificate=certificate)
+
+
+def _best_margin(lmi, bound) -> float | None:
+    """Phase 1: the largest t with lmi <= -t I (bound >= 0, t <= 1), always feasible, so its
+    value classifies a failed solve as infeasible (t < margin) or numerical. None if the
+    phase-1 solve fails too."""
+    t = cp.Variable(name="t")
+    problem = cp.Problem(cp.Maximize(t), [(lmi + lmi.T) / 2.0 << -t * np.eye(lmi.shape[0]),
+                                          bound >> 0, t <= 1.0])
+    try:
+        problem.solve(solver="CLARABEL")
+    except cp.error.SolverError:
+        return None
+    return float(t.value) if problem.status == cp.OPTIMAL else None
 
 
 def design_gains(spec: DesignSpec | None = None) -> Design:

@@ -27,7 +27,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--input-weight", type=float, default=1e-4, help="F (thesis 1e-4)")
     parser.add_argument("--solver", choices=("CLARABEL", "SCS"), default="CLARABEL")
     parser.add_argument("--gains", type=_triple, metavar="KP,KD,KRC",
-                        help="check these gains instead of designing (thesis: -8.90e3,-3.03e2,2.38e3)")
+                        help="check these gains instead of designing, e.g. --gains=-8.90e3,-3.03e2,2.38e3 (thesis)")
 
 
 def main(args: argparse.Namespace) -> int:

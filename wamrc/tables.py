@@ -218,11 +218,11 @@ def _number(value: float, quantity: str) -> str:
     return f"{value:.4f}" if quantity == "e" else f"{value:.2f}"
 
 
-def markdown_tables(results: dict[Experiment, Result], duration: float) -> str:
+def markdown_tables(results: dict[Experiment, Result], duration: float, options: PlantOptions) -> str:
     lines = ["# Case 2: Tables 2-5 on the MuJoCo plant", "",
              "Each cell: **ours** / thesis; ∫a-b abs(x) is the integral of abs(x) dt from a s to b s "
              "(b = the run's duration). e in rad s, u (= nu) in rad/s. "
-             f"Plant: MuJoCo, {describe_plant(SIMULATION_OPTIONS)}.", ""]
+             f"Plant: MuJoCo, {describe_plant(options)}.", ""]
     for table in TABLES:
         lines += [f"## Table {table.number}: {table.caption}", ""]
         first = "description" if isinstance(table.rows[0], str) else "d0, d1"
@@ -359,15 +359,15 @@ def summary_markdown(checks: list[Check], results: dict[Experiment, Result], int
     return "\n".join(lines)
 
 
-def integrator_check(results: dict[Experiment, Result], duration: float, generated: str | None,
-                     processes: int) -> str:
+def integrator_check(results: dict[Experiment, Result], duration: float, options: PlantOptions,
+                     generated: str | None, processes: int) -> str:
     """Rerun Table 3's D0 and D3 rows with RK4 at the same 100 us step and compare."""
     table = TABLES[1]
     jobs = [table.experiment(row, controller, duration) for row in ("D0", "D3") for controller in ("rc", "ct")]
-    rk4 = run_all(jobs, replace(SIMULATION_OPTIONS, integrator="RK4"), generated, processes, "tables: RK4 check")
+    rk4 = run_all(jobs, replace(options, integrator="RK4"), generated, processes, "tables: RK4 check")
     lines = ["Table 3 rows D0 and D3 (joint 2) rerun with RK4 at the same 100 us step "
-             f"(the default plant uses {SIMULATION_OPTIONS.integrator}):", "",
-             "| experiment | column | default | RK4 | relative difference |", "|---|---|---|---|---|"]
+             f"(the tables above use {options.integrator}):", "",
+             f"| experiment | column | {options.integrator} | RK4 | relative difference |", "|---|---|---|---|---|"]
     for experiment in jobs:
         for quantity, start in COLUMNS:
             key = f"{quantity}_{start:g}"
@@ -421,6 +421,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="worker processes (default %(default)s)")
     parser.add_argument("--generated", default=None, metavar="DIR",
                         help="folder of the generated run-time-parameter C (default generated/wam7_params)")
+    parser.add_argument("--integrator", choices=("Euler", "implicitfast", "RK4"), default=SIMULATION_OPTIONS.integrator,
+                        help="MuJoCo integrator of the plant, 100 us step (default %(default)s; RK4 is ~4x slower)")
     parser.add_argument("--no-integrator-check", action="store_true",
                         help="skip rerunning Table 3's D0 and D3 rows with RK4")
     parser.add_argument("--out", type=Path, default=Path("results/tables"), help="output folder")
@@ -433,12 +435,13 @@ def main(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise SystemExit(f"python -m wamrc tables: --jobs must be at least 1, got {args.jobs}")
     args.out.mkdir(parents=True, exist_ok=True)
-    results = run_all(experiments(args.duration), SIMULATION_OPTIONS, args.generated, args.jobs, "tables")
-    (args.out / "tables.md").write_text(markdown_tables(results, args.duration))
+    options = replace(SIMULATION_OPTIONS, integrator=args.integrator)
+    results = run_all(experiments(args.duration), options, args.generated, args.jobs, "tables")
+    (args.out / "tables.md").write_text(markdown_tables(results, args.duration, options))
     write_csv(args.out / "tables.csv", results, args.duration)
     figures = plot_figures(results, args.out / "figures")
-    check_text = ("(skipped)" if args.no_integrator_check
-                  else integrator_check(results, args.duration, args.generated, args.jobs))
+    check_text = ("(skipped)" if args.no_integrator_check or options.integrator == "RK4"
+                  else integrator_check(results, args.duration, options, args.generated, args.jobs))
     checks = conclusions(results, args.duration)
     (args.out / "summary.md").write_text(summary_markdown(checks, results, check_text))
     print((args.out / "tables.md").read_text())

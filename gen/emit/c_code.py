@@ -33,6 +33,7 @@ class CFunction:
 
     @property
     def declarations(self) -> list[str]:
+        """The `double w0, w1, ...;` lines, DECLARATIONS_PER_LINE registers each."""
         registers = self.body.registers
         return [
             "double " + ", ".join(registers[k:k + DECLARATIONS_PER_LINE]) + ";"
@@ -57,6 +58,7 @@ def describe_operations(counts: dict[str, int]) -> str:
 
 
 def regenerate_command(robot: Robot, runtime_parameters: bool) -> str:
+    """The command the generated files name as their origin (the robot's name if shipped)."""
     shipped = robot.source.resolve().parent == ROBOTS_DIR.resolve()
     target = robot.name if shipped else robot.source.name
     return f"python -m gen {target}" + (" --runtime-parameters" if runtime_parameters else "")

@@ -41,9 +41,11 @@ class PlantOptions:
     600,000 steps of a 60 s rollout in a few seconds here (about 4 us per step on the 2-core
     CI machine; RK4 costs four forward passes, about 16 us). For this model (no damping, no
     actuators) "implicitfast" gives bit-identical results at 10 % more cost. Against RK4 at
-    the same 100 us step the sampled joint angles differ by at most about 1.5e-4 rad and the
-    tables' integrals by 0.1-1 %; `python -m wamrc tables` reports that check, and every
-    command takes --integrator RK4 for the accurate (slower) plant."""
+    the same 100 us step the sampled joint angles differ by at most about 1.5e-4 rad; the
+    tables' int |u| by < 0.03 %, their int |e| by 1-2 % for RC and up to 8 % for CT with D0 and
+    no friction (whose error is only the zero-order-hold residue), and every conclusion of
+    Tables 2-5 comes out the same. `python -m wamrc tables` reports that check, and the
+    commands take --integrator RK4 for the accurate, 4x slower plant."""
 
     timestep: float = 1e-4
     integrator: str = "Euler"
