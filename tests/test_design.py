@@ -63,7 +63,7 @@ def test_lmi_is_the_decay_rate_condition_of_eq_153():
 def test_design_is_reproducible(thesis_design):
     again = design_gains(DesignSpec())
     assert _relative(again.certificate.kbar, thesis_design.certificate.kbar) < 1e-6
-    assert again.status == "optimal"
+    assert again.status == "optimal" and again.tolerance == 1e-12
 
 
 def test_design_certificate_margins(thesis_design):

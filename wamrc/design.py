@@ -68,6 +68,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import cvxpy as cp
@@ -123,20 +124,27 @@ class DesignSpec:
                 "too badly scaled to solve (the LMI is already infeasible at beta L ~ 6)")
 
 
-SOLVER_SETTINGS: dict[str, dict[str, float | int]] = {
-    "CLARABEL": {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12, "max_iter": 500,
-                 "static_regularization_constant": 1e-10, "iterative_refinement_reltol": 1e-14,
-                 "iterative_refinement_abstol": 1e-14, "iterative_refinement_max_iter": 50},
-    "SCS": {"eps_abs": 1e-12, "eps_rel": 1e-12, "max_iters": 3_000_000, "acceleration_lookback": 0},
+SOLVER_SETTINGS: dict[str, tuple[dict[str, float | int], ...]] = {
+    "CLARABEL": (
+        {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12, "max_iter": 500,
+         "static_regularization_constant": 1e-10, "iterative_refinement_reltol": 1e-14,
+         "iterative_refinement_abstol": 1e-14, "iterative_refinement_max_iter": 50},
+        {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "max_iter": 500},
+    ),
+    "SCS": ({"eps_abs": 1e-12, "eps_rel": 1e-12, "max_iters": 3_000_000,
+             "acceleration_lookback": 0},),
 }
-"""Tolerances at which Clarabel and SCS agree on the gains to 1e-6 (module doc). SCS's Anderson acceleration makes it diverge or stall on
+"""Settings tried in order until one returns "optimal" (Design.tolerance says which). The
+first are those at which Clarabel and SCS agree on the thesis-setting gains to 1e-6 (module
+doc); at large beta (>= 2) Clarabel cannot reach them and falls back to gap 1e-10, where the
+gains are determined to ~1e-4 only. SCS's Anderson acceleration makes it diverge or stall on
 this LMI depending on rounding-level changes of the data, so it is switched off (lookback 0);
 plain ADMM needs eps 1e-12 for its solution to satisfy the margin (at 1e-9 eq. 166 is violated
 by 4e-5) and converges in ~20 s."""
 
-FIXED_GAIN_SETTINGS: dict[str, dict[str, float | int]] = {
-    "CLARABEL": {"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7, "max_iter": 500},
-    "SCS": {"eps_abs": 1e-7, "eps_rel": 1e-7, "max_iters": 1_000_000, "acceleration_lookback": 0},
+FIXED_GAIN_SETTINGS: dict[str, tuple[dict[str, float | int], ...]] = {
+    "CLARABEL": ({"tol_gap_abs": 1e-7, "tol_gap_rel": 1e-7, "tol_feas": 1e-7, "max_iter": 500},),
+    "SCS": ({"eps_abs": 1e-7, "eps_rel": 1e-7, "max_iters": 1_000_000, "acceleration_lookback": 0},),
 }
 """With Kbar fixed the optimum is far less regular (cond W ~ 1e6 for the thesis gains);
 Clarabel stalls below 1e-8, so `certify_gains` asks for 1e-7 with a wider margin."""
@@ -173,13 +181,15 @@ class Certificate:
 
 @dataclass(frozen=True)
 class Design:
-    """Result of `design_gains`: gains, certificate, solver status, independent checks."""
+    """Result of `design_gains`: gains, certificate, solver status, the relative tolerance of
+    the settings that reached it (`SOLVER_SETTINGS`), solve time, independent checks."""
 
     spec: DesignSpec
     gains: RepetitiveGains
     certificate: Certificate
     status: str
     solver: str
+    tolerance: float
     solve_seconds: float
     stability: StabilityReport
 
@@ -220,6 +230,7 @@ def reduced_lmi(a_bar: np.ndarray, b_bar: np.ndarray, c: np.ndarray, e3: np.ndar
 class _Solution:
     status: str
     seconds: float
+    tolerance: float
     certificate: Certificate
 
 
@@ -248,12 +259,18 @@ def _solve(spec: DesignSpec, kbar: tuple[float, float, float] | None = None) -> 
                    bound >> 0]
     problem = cp.Problem(cp.Minimize(cp.trace(z)), constraints)
     started = time.perf_counter()
-    settings = SOLVER_SETTINGS if kbar is None else FIXED_GAIN_SETTINGS
-    try:
-        problem.solve(solver=spec.solver, **settings[spec.solver])
-        status = problem.status
-    except cp.error.SolverError:
-        status = "solver_error"
+    tiers = (SOLVER_SETTINGS if kbar is None else FIXED_GAIN_SETTINGS)[spec.solver]
+    for settings in tiers:
+        try:
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+                problem.solve(solver=spec.solver, **settings)
+            status = problem.status
+        except cp.error.SolverError:
+            status = "solver_error"
+        if status == cp.OPTIMAL:
+            break
+    tolerance = float(settings.get("tol_gap_rel", settings.get("eps_rel", math.nan)))
     seconds = time.perf_counter() - started
     subject = "" if kbar is None else f" with Kbar fixed at {kbar}"
     if status != cp.OPTIMAL:
@@ -279,7 +296,7 @@ def _solve(spec: DesignSpec, kbar: tuple[float, float, float] | None = None) -> 
         raise DesignError(
             f"solver: the {spec.solver} solution{subject} is not a certificate: eq. 166 at "
             f"S = W c c^T W / mu has eigenvalue {certificate.lmi_max_eigenvalue:.3e} >= 0")
-    return _Solution(status=status, seconds=seconds, certificate=certificate)
+    return _Solution(status=status, seconds=seconds, tolerance=tolerance, certificate=certificate)
 
 
 def _best_margin(lmi, bound) -> float | None:
@@ -323,7 +340,8 @@ def design_gains(spec: DesignSpec | None = None) -> Design:
             f"{report.decay_rate:.4g} 1/s) but the loop sampled at Ts = {spec.loop.sample_time} s "
             f"is unstable (spectral radius {report.sampled_radius:.9f}); lower beta or wc")
     return Design(spec=spec, gains=gains, certificate=solution.certificate,
-                  status=solution.status, solver=spec.solver, solve_seconds=solution.seconds,
+                  status=solution.status, solver=spec.solver, tolerance=solution.tolerance,
+                  solve_seconds=solution.seconds,
                   stability=report)
 
 

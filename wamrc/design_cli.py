@@ -81,7 +81,8 @@ def _format_design(design: Design) -> str:
     c = design.certificate
     return "\n".join([
         _format_gains(design.gains),
-        f"solver: {design.solver}, status {design.status}, {design.solve_seconds:.2f} s",
+        f"solver: {design.solver}, status {design.status} at relative tolerance "
+        f"{design.tolerance:.0e}, {design.solve_seconds:.2f} s",
         f"certificate: certified E[J] = trace(P) = {c.cost_bound:.9g} (lambda = 1)",
         f"  max eig of eq. 166 = {c.lmi_max_eigenvalue:.3e} (< 0)",
         f"  min eig W = {c.w_min_eigenvalue:.3e}, cond W = {c.w_condition:.3e}",

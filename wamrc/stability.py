@@ -24,7 +24,9 @@ Two checks, both computed from the gains alone (no Lyapunov certificate is used)
     lies inside the unit circle, M0 and N being the undelayed and delayed transition matrices.
     N has rank one, so the determinant reduces to one scalar polynomial of degree D + 3
     (`sampled_characteristic_polynomial`) whose roots are the non-zero eigenvalues of the
-    3 + 2D state matrix; they are found as companion eigenvalues and refined by Newton's method.
+    3 + 2D state matrix; all of them are found by the Aberth-Ehrlich iteration (< 1 s, where a
+    dense eigenvalue solve of the state or companion matrix takes 5-15 s) and checked against
+    Vieta's formula; `sampled_state_matrix` builds the explicit state matrix for cross-checks.
 """
 
 from __future__ import annotations
@@ -221,6 +223,7 @@ def rightmost_roots(gains: RepetitiveGains, loop: LoopSpec, count: int = 6,
     a0, a1 = closed_loop_matrices(gains, loop)
     history: list[RootConvergence] = []
     n = start_size
+    change = math.inf
     while True:
         eigenvalues = scipy.linalg.eigvals(generator_matrix(gains, loop, n))
         roots = _rightmost(eigenvalues, count)
