@@ -39,17 +39,11 @@ import scipy.linalg
 import scipy.sparse
 
 from wamrc.gains import RepetitiveGains
+from wamrc.repetitive import corrected_delay
 
 
 class StabilityCheckError(ValueError):
     """A stability check got an input it cannot use (names the input and the reason)."""
-
-
-def corrected_delay(period: float, wc: float) -> float:
-    """The delay of eq. 139: L = L_Ref/(2 pi) (2 pi - arctan(2 pi/(wc L_Ref)))."""
-    _require_positive("period", period)
-    _require_positive("wc", wc)
-    return period / (2.0 * math.pi) * (2.0 * math.pi - math.atan(2.0 * math.pi / (wc * period)))
 
 
 @dataclass(frozen=True)
@@ -77,6 +71,8 @@ class LoopSpec:
                     sample_time: float = 1e-3) -> "LoopSpec":
         """The loop for a reference of period L_Ref, with L from eq. 139 (thesis: L_Ref = 1 s,
         wc = 10 wf = 20 pi rad/s, giving L = 0.984137 s)."""
+        _require_positive("period", period)
+        _require_positive("wc", wc)
         return cls(wc=wc, delay=corrected_delay(period, wc), sample_time=sample_time)
 
     @property
