@@ -24,6 +24,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from gen.robot import PARAMETERS_PER_LINK
+
 REPO_DIR = Path(__file__).resolve().parent.parent
 GENERATED_DIR = REPO_DIR / "generated"
 CACHE_DIR = REPO_DIR / "build" / "compiled"
@@ -91,7 +93,12 @@ class CompiledDynamics:
     @property
     def nparams(self) -> int:
         """Length of p (10 standard parameters per link); 0 without run-time parameters."""
-        return 10 * self.ndof if self.runtime_parameters else 0
+        return PARAMETERS_PER_LINK * self.ndof if self.runtime_parameters else 0
+
+    def address(self, quantity: str) -> int:
+        """The C function pointer of `quantity`, for C code that calls it directly
+        (e.g. wamrc/plant/closed_loop.c)."""
+        return ctypes.cast(self.functions[quantity], ctypes.c_void_p).value
 
     def size(self, argument: str) -> int:
         """Number of doubles of a C argument (M is ndof * ndof, row-major)."""
