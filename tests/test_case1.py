@@ -176,3 +176,14 @@ def test_lmi_gains_run(runs):
     assert gains.krc > 0.0 and gains.kp < 0.0 and gains.kd < 0.0
     steady = run.integrals[("e", "17-60")]
     assert np.all(np.isfinite(steady)) and np.all(steady < runs["RC"].integrals[("e", "17-60")])
+
+
+def test_absolute_integral_is_the_left_riemann_sum_over_the_window():
+    """The tables' int |x| dt (wamrc.metrics): Ts sum |x_k| from sample round(start / Ts) on,
+    exact for an input held between samples."""
+    from wamrc.metrics import absolute_integral, format_metric
+
+    samples = np.array([[1.0, -4.0], [-2.0, 0.5], [3.0, -1.0]])
+    np.testing.assert_array_equal(absolute_integral(samples, 0.5), [3.0, 2.75])
+    np.testing.assert_array_equal(absolute_integral(samples, 0.5, start=0.5), [2.5, 0.75])
+    assert (format_metric(0.00284, "e"), format_metric(324.2124, "u")) == ("0.0028", "324.21")

@@ -142,6 +142,44 @@ def test_bad_experiment_is_a_clear_error():
         Experiment("C")
     with pytest.raises(ValueError, match="description: unknown value 'D4'"):
         Experiment(description="D4")
+    with pytest.raises(ValueError, match="friction: need two finite non-negative"):
+        Experiment(friction=(float("nan"), 0.0))
+    with pytest.raises(ValueError, match="duration: must be at least one controller sample"):
+        Experiment(duration=1e-4)
+
+
+def _command_error(argv, capsys) -> str:
+    """Run `python -m wamrc ARGV` in-process; it must fail without a traceback. Returns the
+    last line it wrote to stderr (argparse writes the usage above it)."""
+    from wamrc.__main__ import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    stderr = capsys.readouterr().err
+    if isinstance(stop.value.code, str):  # SystemExit(message): Python prints it, status 1
+        stderr += stop.value.code
+    else:
+        assert stop.value.code != 0
+    assert "Traceback" not in stderr
+    return stderr.strip().splitlines()[-1]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["case2", "--friction", "abc"], "case2: error: argument --friction: expected d0,d1"),
+    (["case2", "--friction", "nan,0"], "case2: error: argument --friction: expected d0,d1"),
+    (["case2", "--friction=-1,0"], "case2: friction: need two finite non-negative coefficients"),
+    (["case2", "--duration", "-1"], "case2: duration: must be at least one controller sample"),
+    (["case2", "--duration", "0.0001"], "case2: duration: must be at least one controller sample"),
+    (["case2", "--generated", "/nonexistent"], "case2: --generated: /nonexistent/manifest.json: missing"),
+    (["tables", "--duration", "nan"], "tables: --duration must exceed 17 s"),
+    (["tables", "--jobs", "0"], "tables: --jobs must be at least 1"),
+    (["tables", "--generated", "/nonexistent"], "tables: --generated: /nonexistent/manifest.json: missing"),
+    (["render", "--duration", "-1"], "render: duration: must be at least one controller sample"),
+    (["render", "--camera", "1,2"], "render: error: argument --camera: expected azimuth,elevation,distance"),
+    (["render", "--fps", "0"], "render: --fps must be positive"),
+])
+def test_bad_command_line_is_a_one_line_error(argv, message, capsys):
+    assert _command_error(argv, capsys).startswith(f"python -m wamrc {message}")
 
 
 def test_tables_cover_every_thesis_row_once():

@@ -156,3 +156,24 @@ def test_cli_checks_given_gains(capsys):
 def test_cli_reports_design_errors(capsys):
     code, out = _run_cli(["--beta", "20"], capsys)
     assert code == 2 and "error: beta:" in out.err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--beta", "-1"], "beta: -1.0 must be a finite number >= 0"),
+    (["--wc", "-1"], "wc: -1.0 must be a finite number > 0"),
+    (["--period", "0"], "period: 0.0 must be a finite number > 0"),
+    (["--input-weight", "0"], "input_weight: 0.0 must be a finite number > 0"),
+])
+def test_cli_bad_inputs_are_one_line_errors(argv, message, capsys):
+    code, out = _run_cli(argv, capsys)
+    assert code == 2 and out.err == f"python -m wamrc design: error: {message}\n"
+
+
+@pytest.mark.parametrize("option", ["--state-weight", "--gains"])
+@pytest.mark.parametrize("value", ["1,2", "1,nan,3", "a,b,c"])
+def test_cli_rejects_malformed_triples(option, value):
+    import argparse
+    parser = argparse.ArgumentParser()
+    design_cli.configure(parser)
+    with pytest.raises(SystemExit):
+        parser.parse_args([f"{option}={value}"])

@@ -28,8 +28,9 @@ by entry in tests/test_case1.py):
   int_17^60 |e| = 0.0025, semi-implicit Euler at 1 ms 0.0020, instead of 0.0028.
 - CT columns: only the continuous-time simulation; forward Euler at 1 ms gives
   int_17^60 |e| = 0.0319 at d0 = d1 = 0 instead of 0.0000 (forward Euler's discretisation
-  error on the double integrator, which the CT law leaves as a steady periodic error). All 28 CT entries match, with rows (0, 0.01)/(0.01, 0) and
-  (0, 0.1)/(0.1, 0) swapped in the thesis' full-horizon CT columns (errata).
+  error on the double integrator, which the CT law leaves as a steady periodic error). All 28
+  CT entries match, with rows (0, 0.01)/(0.01, 0) and (0, 0.1)/(0.1, 0) swapped in the
+  thesis' full-horizon CT columns (errata).
 
 Printed digits: the e columns are printed with 4 decimals; all 28 u entries end in 0
 (324,30; 344,20; ...): they are 4 significant digits padded to 2 decimals. The proof is
@@ -59,16 +60,15 @@ from wamrc.computed_torque import ComputedTorque
 from wamrc.figures import COLORS, label_axes, new_figure, save_figure
 from wamrc.friction import CASE1_TRANSMISSION_RATIO, friction
 from wamrc.gains import THESIS_GAINS, RepetitiveGains
+from wamrc.metrics import STEADY_STATE_FROM, absolute_integral, format_metric
 from wamrc.progress import Progress
 from wamrc.repetitive import (SAMPLE_TIME, THESIS_CUTOFF, THESIS_DELAY, Controller,
                               RepetitiveController, corrected_delay, frequency_response)
+from wamrc.thesis_tables import TABLE1 as THESIS_TABLE1
 from wamrc.trajectories import PeriodicReference, case1_reference
 
 HORIZON = 60.0
 """Simulated time [s] (section 5.4.2)."""
-
-STEADY_FROM = 17.0
-"""Start of the steady-state window [s]: from 17 s the reference is periodic (eq. 179)."""
 
 ROWS: tuple[tuple[float, float], ...] = (
     (0.0, 0.0), (0.0, 0.01), (0.0, 0.1), (0.01, 0.0), (0.1, 0.0), (0.01, 0.01), (0.1, 0.1))
@@ -84,17 +84,6 @@ COLUMNS: tuple[tuple[str, str, str], ...] = tuple(
 
 PRINTED_DECIMALS = {"e": 4, "u": 1}
 """Resolution at which the thesis' entries are compared (module docstring)."""
-
-THESIS_TABLE1: dict[tuple[float, float], tuple[float, ...]] = {
-    (0.0, 0.0): (0.0028, 0.0000, 324.30, 324.20, 0.0044, 0.0000, 344.20, 344.00),
-    (0.0, 0.01): (0.0028, 0.0032, 324.30, 324.10, 0.0044, 0.0054, 344.20, 343.80),
-    (0.0, 0.1): (0.0028, 0.0317, 324.30, 323.00, 0.0044, 0.0534, 344.20, 342.10),
-    (0.01, 0.0): (0.0028, 0.0050, 324.30, 324.00, 0.0044, 0.0034, 344.20, 343.90),
-    (0.1, 0.0): (0.0028, 0.0496, 324.30, 322.40, 0.0044, 0.0341, 344.30, 342.80),
-    (0.01, 0.01): (0.0028, 0.0082, 324.30, 323.90, 0.0044, 0.0088, 344.40, 343.70),
-    (0.1, 0.1): (0.0028, 0.0809, 324.40, 321.20, 0.0044, 0.0872, 344.60, 340.90),
-}
-"""Table 1 as printed, columns in `COLUMNS` order."""
 
 ERRATA_SWAPS: dict[tuple[str, str, str], dict[tuple[float, float], tuple[float, float]]] = {
     column: {(0.0, 0.01): (0.01, 0.0), (0.01, 0.0): (0.0, 0.01),
@@ -126,7 +115,7 @@ class Run:
 
     t: (K,) sample times; r: (K,) reference; q, e, u: (K, n_rows) position, error r - q and
     input nu at t; integrals: {(quantity, window): (n_rows,) array} of int |e| and int |u|,
-    window "17-60" = [STEADY_FROM, horizon] and "0-60" = [0, horizon].
+    window "17-60" = [STEADY_STATE_FROM, horizon] and "0-60" = [0, horizon].
     """
 
     rows: tuple[tuple[float, float], ...]
@@ -175,12 +164,11 @@ def simulate_sampled(controller: Controller, rows: Sequence[tuple[float, float]]
             if k % 1000 == 0:
                 progress.advance(1000)
     e_log = r[:, None] - q_log
-    start = int(round(STEADY_FROM / sample_time))
     integrals = {}
     for quantity, log in (("e", e_log), ("u", u_log)):
-        magnitude = np.abs(log[:steps])
-        integrals[(quantity, "17-60")] = sample_time * magnitude[start:].sum(axis=0)
-        integrals[(quantity, "0-60")] = sample_time * magnitude.sum(axis=0)
+        samples = log[:steps]
+        integrals[(quantity, "17-60")] = absolute_integral(samples, sample_time, STEADY_STATE_FROM)
+        integrals[(quantity, "0-60")] = absolute_integral(samples, sample_time)
     return Run(_row_tuples(d0, d1), t, r, q_log, e_log, u_log, integrals)
 
 
@@ -199,7 +187,7 @@ def simulate_continuous(controller: ComputedTorque, rows: Sequence[tuple[float, 
     reference = case1_reference() if reference is None else reference
     d0, d1 = _coefficients(rows)
     steps = int(round(horizon / step))
-    start = int(round(STEADY_FROM / step))
+    start = int(round(STEADY_STATE_FROM / step))
     r, rd, rdd = reference(np.arange(2 * steps + 1) * (step / 2.0))
 
     def derivative(index: int, state: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -247,6 +235,7 @@ class Entry:
 
     @property
     def difference(self) -> float:
+        """ours - thesis."""
         return self.ours - self.thesis
 
 
@@ -303,10 +292,6 @@ def _column_text(column: tuple[str, str, str]) -> str:
     return f"int_{window}|{quantity}| {controller}"
 
 
-def _value_text(value: float, quantity: str) -> str:
-    return f"{value:.4f}" if quantity == "e" else f"{value:.2f}"
-
-
 def markdown(entries: list[Entry], runs: dict[str, Run], gains: RepetitiveGains,
              lmi: tuple[RepetitiveGains, Run] | None = None) -> str:
     """table1.md: the comparison, the CT integration schemes, and optionally the LMI gains.
@@ -327,8 +312,8 @@ def markdown(entries: list[Entry], runs: dict[str, Run], gains: RepetitiveGains,
         for column in COLUMNS:
             entry = by_cell[(row, column)]
             flag = ("swap" if entry.cause.startswith("errata") else "ok") if entry.matches else "NO"
-            cells.append(f"{_value_text(entry.thesis, column[0])} / "
-                         f"{_value_text(entry.ours, column[0])} {flag}")
+            cells.append(f"{format_metric(entry.thesis, column[0])} / "
+                         f"{format_metric(entry.ours, column[0])} {flag}")
         lines.append(f"| {_row_text(row)} | " + " | ".join(cells) + " |")
     matched = sum(entry.matches for entry in entries)
     lines += ["", f"{matched} of {len(entries)} entries match.", ""]
@@ -342,7 +327,7 @@ def markdown(entries: list[Entry], runs: dict[str, Run], gains: RepetitiveGains,
                                          for scheme in ("Euler", "cont.")) + " |",
               "|---|" + "---|" * 2 * len(ct_columns)]
     for i, row in enumerate(ROWS):
-        cells = [_value_text(runs[name].integrals[c[:2]][i], c[0]) for c in ct_columns
+        cells = [format_metric(runs[name].integrals[c[:2]][i], c[0]) for c in ct_columns
                  for name in ("CT Euler", "CT")]
         lines.append(f"| {_row_text(row)} | " + " | ".join(cells) + " |")
     lines += ["", "Forward Euler at 1 ms does not reproduce the CT columns (it carries a steady "
@@ -360,7 +345,7 @@ def markdown(entries: list[Entry], runs: dict[str, Run], gains: RepetitiveGains,
                   "|---|" + "---|" * 2 * len(rc_columns)]
         for i, row in enumerate(ROWS):
             cells = [f"{run.integrals[c[:2]][i]:.2e}" if c[0] == "e" else
-                     _value_text(run.integrals[c[:2]][i], c[0])
+                     format_metric(run.integrals[c[:2]][i], c[0])
                      for c in rc_columns for run in (runs["RC"], lmi_run)]
             lines.append(f"| {_row_text(row)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

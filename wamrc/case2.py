@@ -10,7 +10,7 @@ tau_c is held until the next sample. Trajectory A runs repetitive control on joi
 everywhere (section 5.5.1).
 
 Metrics are those of Table 1 (see the errata): int |e| dt and int |u| dt, u = nu, over
-[17, 60] s and [0, 60] s, as sums over the 1 ms samples (rectangle rule, like wamrc.case1).
+[17, 60] s and [0, 60] s, as sums over the 1 ms samples (rectangle rule, wamrc.metrics).
 
 Two engines run the same loop: "c" (wamrc/plant/closed_loop.c: one C call per rollout, the
 default) and "python" (the controllers of wamrc.computed_torque / wamrc.repetitive stepped
@@ -22,19 +22,22 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from gen.robot import Robot, load
+from wamrc.arguments import comma_separated, input_error
 from wamrc.compiled import CompiledDynamics
 from wamrc.computed_torque import ComputedTorque
 from wamrc.figures import COLORS, label_axes, new_figure, save_figure
 from wamrc.gains import THESIS_GAINS
 from wamrc.linearization import DESCRIPTIONS, FeedbackLinearization, description_parameters, load_dynamics
+from wamrc.metrics import STEADY_STATE_FROM, absolute_integral
 from wamrc.plant import Plant, PlantOptions
 from wamrc.plant.closed_loop import run_closed_loop
 from wamrc.repetitive import SAMPLE_TIME, JointSwitch, RepetitiveController
@@ -43,11 +46,12 @@ from wamrc.trajectories import JointTrajectory, trajectory_a, trajectory_b
 TRAJECTORIES = {"A": trajectory_a, "B": trajectory_b}
 CONTROLLERS = ("rc", "ct")
 ENGINES = ("c", "python")
-STEADY_STATE_FROM = 17.0
-"""The thesis' references are periodic from 17 s: the steady-state columns start there."""
 SIMULATION_OPTIONS = PlantOptions(visual=False)
 """The plant of the experiments (visual geoms only cost time; they carry no mass)."""
+PLANT_INTEGRATORS = ("Euler", "implicitfast", "RK4")
+"""The MuJoCo integrators the commands offer (wamrc.plant.PlantOptions discusses them)."""
 METRICS = (("e", STEADY_STATE_FROM), ("u", STEADY_STATE_FROM), ("e", 0.0), ("u", 0.0))
+"""(quantity, window start [s]) of the four Table 1 columns (wamrc.metrics)."""
 
 
 @dataclass(frozen=True)
@@ -67,10 +71,11 @@ class Experiment:
             raise ValueError(f"controller: unknown value {self.controller!r} (expected one of {list(CONTROLLERS)})")
         if self.description not in DESCRIPTIONS:
             raise ValueError(f"description: unknown value {self.description!r} (expected one of {list(DESCRIPTIONS)})")
-        if len(self.friction) != 2 or min(self.friction) < 0.0:
-            raise ValueError(f"friction: need two non-negative coefficients d0,d1, got {self.friction!r}")
-        if not self.duration > 0.0:
-            raise ValueError(f"duration: must be positive, got {self.duration!r}")
+        if len(self.friction) != 2 or not all(math.isfinite(d) and d >= 0.0 for d in self.friction):
+            raise ValueError(f"friction: need two finite non-negative coefficients d0,d1, got {self.friction!r}")
+        if not self.duration >= SAMPLE_TIME:
+            raise ValueError(f"duration: must be at least one controller sample ({SAMPLE_TIME:g} s), "
+                             f"got {self.duration!r}")
 
     def repetitive_mask(self, ndof: int) -> np.ndarray:
         """Joints under repetitive control: joint 2 for A, all for B (section 5.5.1); none for CT."""
@@ -82,6 +87,7 @@ class Experiment:
 
     @property
     def name(self) -> str:
+        """A file-name-safe label, e.g. A_rc_D0_d0=0_d1=0 (the output folder of `case2`)."""
         d0, d1 = self.friction
         return f"{self.trajectory}_{self.controller}_{self.description}_d0={d0:g}_d1={d1:g}"
 
@@ -112,8 +118,7 @@ class Rollout:
     def integral(self, quantity: str, start: float = 0.0) -> np.ndarray:
         """int_start^end |e| dt or |u| dt per joint (rectangle rule on the samples)."""
         signal = {"e": self.error, "u": self.nu}[quantity]
-        first = int(round(start / self.sample_time))
-        return self.sample_time * np.abs(signal[first:]).sum(axis=0)
+        return absolute_integral(signal, self.sample_time, start)
 
     def metrics(self) -> dict[str, list[float]]:
         """The four Table 1 columns per joint, keyed e_17, u_17, e_0, u_0."""
@@ -233,40 +238,57 @@ def write_metrics(rollout: Rollout, out_dir: Path) -> tuple[Path, Path]:
     return json_path, csv_path
 
 
-def _friction(text: str) -> tuple[float, float]:
-    try:
-        d0, d1 = (float(value) for value in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected d0,d1 (two numbers), got {text!r}") from None
-    return d0, d1
-
-
-def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--trajectory", choices=sorted(TRAJECTORIES), default="A")
+def add_experiment_arguments(parser: argparse.ArgumentParser, trajectory: str = "A",
+                             duration: float = 60.0) -> None:
+    """--trajectory, --controller, --description, --friction, --duration: one `Experiment`."""
+    parser.add_argument("--trajectory", choices=sorted(TRAJECTORIES), default=trajectory)
     parser.add_argument("--controller", choices=CONTROLLERS, default="rc",
                         help="rc: repetitive (joint 2 for A, all joints for B), ct: computed torque")
     parser.add_argument("--description", choices=sorted(DESCRIPTIONS), default="D0",
                         help="description used by the linearisation (D1-D3: +10/20/30 %% COM and inertia)")
-    parser.add_argument("--friction", type=_friction, default=(0.0, 0.0), metavar="d0,d1",
+    parser.add_argument("--friction", type=comma_separated(2, "d0,d1"), default=(0.0, 0.0), metavar="d0,d1",
                         help="joint friction coefficients of eq. 169 [N m s/rad] (default 0,0)")
-    parser.add_argument("--duration", type=float, default=60.0, help="simulated time [s] (default 60)")
-    parser.add_argument("--integrator", choices=("Euler", "implicitfast", "RK4"), default=SIMULATION_OPTIONS.integrator,
-                        help="MuJoCo integrator of the plant (default %(default)s, 100 us step)")
-    parser.add_argument("--engine", choices=ENGINES, default="c", help="closed loop in C (default) or Python")
+    parser.add_argument("--duration", type=float, default=duration,
+                        help=f"simulated time [s] (default {duration:g})")
+
+
+def experiment_from_arguments(args: argparse.Namespace, command: str) -> Experiment:
+    """The `Experiment` of `add_experiment_arguments`' options; a bad value exits with one line."""
+    try:
+        return Experiment(args.trajectory, args.controller, args.description, args.friction, args.duration)
+    except ValueError as error:
+        raise input_error(command, str(error)) from None
+
+
+def add_plant_arguments(parser: argparse.ArgumentParser) -> None:
+    """--integrator of the MuJoCo plant and --generated, the folder of the linearisation's C."""
+    parser.add_argument("--integrator", choices=PLANT_INTEGRATORS, default=SIMULATION_OPTIONS.integrator,
+                        help="MuJoCo integrator of the plant, 100 us step (default %(default)s; RK4 is ~4x slower)")
     parser.add_argument("--generated", default=None, metavar="DIR",
                         help="folder of the generated run-time-parameter C (default generated/wam7_params)")
+
+
+def load_generated(robot: Robot, folder: str | None, command: str) -> CompiledDynamics:
+    """`load_dynamics` for a command: a missing or mismatched folder exits with one line."""
+    try:
+        return load_dynamics(robot, folder)
+    except (FileNotFoundError, ValueError) as error:
+        raise input_error(command, f"--generated: {error}") from None
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    add_experiment_arguments(parser)
+    add_plant_arguments(parser)
+    parser.add_argument("--engine", choices=ENGINES, default="c", help="closed loop in C (default) or Python")
     parser.add_argument("--out", type=Path, default=Path("results/case2"), help="output folder")
 
 
 def main(args: argparse.Namespace) -> int:
-    try:
-        experiment = Experiment(args.trajectory, args.controller, args.description, args.friction, args.duration)
-    except ValueError as error:
-        raise SystemExit(f"python -m wamrc case2: {error}") from None
-    options = PlantOptions(integrator=args.integrator, visual=False)
+    experiment = experiment_from_arguments(args, "case2")
+    options = replace(SIMULATION_OPTIONS, integrator=args.integrator)
     robot = load("wam7")
     rollout = run(experiment, robot, engine=args.engine, plant_options=options,
-                  dynamics=load_dynamics(robot, args.generated))
+                  dynamics=load_generated(robot, args.generated, "case2"))
     out_dir = args.out / experiment.name
     json_path, _ = write_metrics(rollout, out_dir)
     plot_rollout(rollout, out_dir, experiment.controller, experiment.name)

@@ -162,16 +162,24 @@ class CompiledDynamics:
 
 
 def compile_library(folder: Path, name: str, build_dir: Path, cflags: tuple[str, ...]) -> Path:
-    """Compile folder/NAME_dynamics.c with the strict flags into build_dir, reusing a library
-    built from the same sources, compiler and flags. The library is renamed into place, so
-    concurrent test workers never load a half-written file."""
-    source, header = folder / f"{name}_dynamics.c", folder / f"{name}_dynamics.h"
+    """Compile folder/NAME_dynamics.c (with its header) into build_dir (`build_library`)."""
+    header = folder / f"{name}_dynamics.h"
+    return build_library(folder / f"{name}_dynamics.c", build_dir, cflags, search=("-I", str(folder)),
+                         inputs=(header.read_bytes(),))
+
+
+def build_library(source: Path, build_dir: Path, flags: Sequence[str] = ("-O2",), *,
+                  search: Sequence[str] = (), inputs: Sequence[bytes] = ()) -> Path:
+    """Compile `source` with the strict flags and `flags` into build_dir/STEM_HASH.so, reusing a
+    library built from the same source, `inputs` (what else the build reads: headers, library
+    versions), compiler and flags; `search` holds the -I / -isystem arguments. The library is
+    renamed into place, so concurrent test workers never load a half-written file."""
     compiler = os.environ.get("CC", "cc")
-    command = [compiler, *STRICT_FLAGS, *cflags]
+    command = [compiler, *STRICT_FLAGS, *flags]
     digest = hashlib.sha256()
-    for part in (source.read_bytes(), header.read_bytes(), "\0".join(command).encode()):
+    for part in (source.read_bytes(), *inputs, "\0".join(command).encode()):
         digest.update(hashlib.sha256(part).digest())
-    library = build_dir / f"{name}_{digest.hexdigest()[:16]}.so"
+    library = build_dir / f"{source.stem}_{digest.hexdigest()[:16]}.so"
     if library.is_file():
         return library
     build_dir.mkdir(parents=True, exist_ok=True)
@@ -179,7 +187,7 @@ def compile_library(folder: Path, name: str, build_dir: Path, cflags: tuple[str,
     os.close(handle)
     try:
         result = subprocess.run(
-            [*command, "-I", str(folder), "-o", partial, str(source), "-lm"], capture_output=True, text=True,
+            [*command, *search, "-o", partial, str(source), "-lm"], capture_output=True, text=True,
         )
         if result.returncode != 0:
             raise CompileError(f"{' '.join(command)} {source}: exit {result.returncode}\n{result.stderr}")

@@ -4,29 +4,34 @@ their independent stability checks (wamrc.design, wamrc.stability)."""
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 
-from wamrc.design import Design, DesignError, DesignSpec, check_gains, design_gains
+from wamrc.arguments import comma_separated
+from wamrc.design import SOLVER_SETTINGS, Design, DesignError, DesignSpec, check_gains, design_gains
 from wamrc.gains import RepetitiveGains
+from wamrc.repetitive import SAMPLE_TIME, THESIS_CUTOFF
 from wamrc.stability import LoopSpec, StabilityCheckError, StabilityReport
+from wamrc.trajectories import THESIS_PERIOD
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--beta", type=float, default=0.1,
+    thesis = DesignSpec()
+    parser.add_argument("--beta", type=float, default=thesis.beta,
                         help="required decay rate beta [1/s] (eq. 151; thesis 0.1)")
-    parser.add_argument("--wc", type=float, default=20.0 * math.pi,
+    parser.add_argument("--wc", type=float, default=THESIS_CUTOFF,
                         help="RC low-pass cut-off [rad/s] (eq. 137; thesis 20 pi)")
-    parser.add_argument("--period", type=float, default=1.0,
+    parser.add_argument("--period", type=float, default=THESIS_PERIOD,
                         help="reference period L_Ref [s]; the delay L follows from eq. 139")
-    parser.add_argument("--sample-time", type=float, default=1e-3,
+    parser.add_argument("--sample-time", type=float, default=SAMPLE_TIME,
                         help="sample time of the implementation [s] (default 1 ms)")
-    parser.add_argument("--state-weight", type=_triple, default=(0.0, 0.0, 10.0),
-                        metavar="E1,E2,E3", help="diagonal of E (eq. 168; thesis 0,0,10)")
-    parser.add_argument("--input-weight", type=float, default=1e-4, help="F (thesis 1e-4)")
-    parser.add_argument("--solver", choices=("CLARABEL", "SCS"), default="CLARABEL")
-    parser.add_argument("--gains", type=_triple, metavar="KP,KD,KRC",
+    parser.add_argument("--state-weight", type=comma_separated(3, "E1,E2,E3"),
+                        default=thesis.state_weight, metavar="E1,E2,E3",
+                        help="diagonal of E (eq. 168; thesis 0,0,10)")
+    parser.add_argument("--input-weight", type=float, default=thesis.input_weight,
+                        help="F (eq. 159; thesis 1e-4)")
+    parser.add_argument("--solver", choices=sorted(SOLVER_SETTINGS), default=thesis.solver)
+    parser.add_argument("--gains", type=comma_separated(3, "KP,KD,KRC"), metavar="KP,KD,KRC",
                         help="check these gains instead of designing, e.g. --gains=-8.90e3,-3.03e2,2.38e3 (thesis)")
 
 
@@ -53,22 +58,9 @@ def main(args: argparse.Namespace) -> int:
         print(_format_report(report))
         print(f"({time.perf_counter() - started:.1f} s)")
     except (DesignError, StabilityCheckError) as error:
-        print(f"error: {error}", file=sys.stderr)
+        print(f"python -m wamrc design: error: {error}", file=sys.stderr)
         return 2
     return 0 if report.ok else 1
-
-
-def _triple(text: str) -> tuple[float, float, float]:
-    parts = text.split(",")
-    if len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"expected three comma-separated numbers, got {text!r}")
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError as error:
-        raise argparse.ArgumentTypeError(f"not numbers: {text!r}") from error
-    if not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"not finite: {text!r}")
-    return values  # type: ignore[return-value]
 
 
 def _format_gains(gains: RepetitiveGains) -> str:

@@ -86,9 +86,11 @@ class FeedbackLinearization:
 
     @property
     def ndof(self) -> int:
+        """Number of joints N."""
         return self.dynamics.ndof
 
     def torque(self, q: np.ndarray, qd: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        """tau_c of eq. 27 for the sampled state (q, qd) and the controllers' nu (a reused array)."""
         self._q[:] = q
         self._qd[:] = qd
         self._nu[:] = nu

@@ -44,6 +44,7 @@ class Progress:
         self.finish()
 
     def advance(self, units: int = 1) -> None:
+        """Count `units` more units done; redraw if it is time to."""
         self.done = min(self.total, self.done + units)
         now = time.monotonic()
         if now - self._start < _QUIET_SECONDS or now - self._last_draw < _REDRAW_SECONDS:

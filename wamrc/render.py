@@ -25,9 +25,8 @@ import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
 from gen.robot import load  # noqa: E402
-from wamrc.case2 import TRAJECTORIES, CONTROLLERS, Experiment, run  # noqa: E402
-from wamrc.case2 import _friction as friction_argument  # noqa: E402
-from wamrc.linearization import DESCRIPTIONS  # noqa: E402
+from wamrc.arguments import comma_separated, input_error  # noqa: E402
+from wamrc.case2 import add_experiment_arguments, experiment_from_arguments, run  # noqa: E402
 from wamrc.plant import Plant, PlantOptions  # noqa: E402
 
 
@@ -51,8 +50,8 @@ def render_frames(q: np.ndarray, robot_name: str, out_dir: Path, indices: np.nda
     try:
         renderer = mujoco.Renderer(plant.model, height=height, width=width)
     except Exception as error:  # the GL back-ends raise assorted types
-        raise SystemExit(f"python -m wamrc render: no OpenGL context with MUJOCO_GL={os.environ['MUJOCO_GL']!r} "
-                         f"({error}); try MUJOCO_GL=egl, or MUJOCO_GL=osmesa with libosmesa6 installed") from None
+        raise input_error("render", f"no OpenGL context with MUJOCO_GL={os.environ['MUJOCO_GL']!r} ({error}); "
+                          "try MUJOCO_GL=egl, or MUJOCO_GL=osmesa with libosmesa6 installed") from None
     paths = []
     with renderer:
         for number, index in enumerate(indices):
@@ -76,24 +75,13 @@ def encode_video(frames_dir: Path, fps: float, path: Path) -> Path | None:
     return path
 
 
-def _camera(text: str) -> tuple[float, float, float]:
-    try:
-        azimuth, elevation, distance = (float(value) for value in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected azimuth,elevation,distance, got {text!r}") from None
-    return azimuth, elevation, distance
-
-
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--trajectory", choices=sorted(TRAJECTORIES), default="B")
-    parser.add_argument("--controller", choices=CONTROLLERS, default="rc")
-    parser.add_argument("--description", choices=sorted(DESCRIPTIONS), default="D0")
-    parser.add_argument("--friction", type=friction_argument, default=(0.0, 0.0), metavar="d0,d1")
-    parser.add_argument("--duration", type=float, default=20.0, help="simulated time [s] (default 20)")
+    add_experiment_arguments(parser, trajectory="B", duration=20.0)
     parser.add_argument("--fps", type=float, default=30.0, help="frames per simulated second (default 30)")
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
-    parser.add_argument("--camera", type=_camera, default=(150.0, -12.0, 1.6), metavar="AZ,EL,DIST",
+    parser.add_argument("--camera", type=comma_separated(3, "azimuth,elevation,distance"),
+                        default=(150.0, -12.0, 1.6), metavar="AZ,EL,DIST",
                         help="free camera azimuth, elevation [deg] and distance [m] (default 150,-12,1.6)")
     parser.add_argument("--out", type=Path, default=Path("results/render"), help="output folder")
 
@@ -101,10 +89,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     for name in ("width", "height"):
         if not 16 <= getattr(args, name) <= 4096:
-            raise SystemExit(f"python -m wamrc render: --{name} must be within 16-4096, got {getattr(args, name)}")
+            raise input_error("render", f"--{name} must be within 16-4096, got {getattr(args, name)}")
     if not args.fps > 0.0:
-        raise SystemExit(f"python -m wamrc render: --fps must be positive, got {args.fps}")
-    experiment = Experiment(args.trajectory, args.controller, args.description, args.friction, args.duration)
+        raise input_error("render", f"--fps must be positive, got {args.fps}")
+    experiment = experiment_from_arguments(args, "render")
     rollout = run(experiment)
     out_dir = args.out / experiment.name
     indices = frame_indices(len(rollout.time), rollout.sample_time, args.fps)

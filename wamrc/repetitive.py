@@ -118,6 +118,7 @@ class RepetitiveController:
 
     @property
     def n_joints(self) -> int:
+        """N, the number of channels."""
         return self._x_rc.shape[0]
 
     @property
@@ -174,10 +175,12 @@ class JointSwitch:
 
     def step(self, r: ArrayLike, rd: ArrayLike, rdd: ArrayLike, q: ArrayLike,
              qd: ArrayLike) -> NDArray[np.float64]:
+        """nu of both controllers, picked per joint by the mask."""
         first = self.selected.step(r, rd, rdd, q, qd)
         second = self.other.step(r, rd, rdd, q, qd)
         return np.where(self.mask, first, second)
 
     def reset(self) -> None:
+        """Reset both controllers."""
         self.selected.reset()
         self.other.reset()

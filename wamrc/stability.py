@@ -119,6 +119,7 @@ class StabilityReport:
 
     @property
     def continuous_stable(self) -> bool:
+        """Check (a): every characteristic root in the open left half-plane."""
         return self.decay_rate > 0.0
 
     @property
@@ -128,10 +129,12 @@ class StabilityReport:
 
     @property
     def sampled_stable(self) -> bool:
+        """Check (b): every root of the sampled loop inside the unit circle."""
         return self.sampled_radius < 1.0
 
     @property
     def ok(self) -> bool:
+        """Both checks pass and the decay rate reaches the required beta."""
         return self.continuous_stable and self.meets_decay and self.sampled_stable
 
 

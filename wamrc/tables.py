@@ -26,15 +26,21 @@ from typing import Callable
 import numpy as np
 
 from gen.robot import load
-from wamrc.case2 import SIGNALS, SIMULATION_OPTIONS, STEADY_STATE_FROM, Experiment, Rollout, run
+from wamrc.arguments import input_error
+from wamrc.case2 import (METRICS, SIGNALS, SIMULATION_OPTIONS, Experiment, Rollout, add_plant_arguments,
+                         load_generated, run)
 from wamrc.figures import COLORS, label_axes, new_figure, save_figure
 from wamrc.linearization import load_dynamics
+from wamrc.metrics import STEADY_STATE_FROM, format_metric
 from wamrc.plant import PlantOptions
 from wamrc.progress import Progress
+from wamrc.thesis_tables import CASE2_TABLES as THESIS
+from wamrc.thesis_tables import Row
 
 FRICTION_ROWS = ((0.0, 0.0), (0.0, 0.01), (0.0, 0.1), (0.01, 0.0), (0.01, 0.01), (0.1, 0.0), (0.1, 0.1))
 DESCRIPTION_ROWS = ("D0", "D1", "D2", "D3")
-COLUMNS = (("e", 17.0), ("u", 17.0), ("e", 0.0), ("u", 0.0))
+COLUMNS = METRICS
+"""(quantity, window start [s]) of the tables' column pairs, each RC then CT."""
 COLUMN_TITLES = {("e", 17.0): "∫17-60 abs(e)", ("u", 17.0): "∫17-60 abs(u)", ("e", 0.0): "∫0-60 abs(e)",
                  ("u", 0.0): "∫0-60 abs(u)"}
 FIGURE_JOINTS = (0, 1, 2)
@@ -43,13 +49,17 @@ FIGURE_JOINTS = (0, 1, 2)
 
 @dataclass(frozen=True)
 class TableSpec:
+    """One of Tables 2-5: its trajectory, the joints it reports (1-based) and its rows, friction
+    pairs (d0, d1) [N m s/rad] with description D0 or descriptions with no friction."""
+
     number: int
     trajectory: str
-    joints: tuple[int, ...]  # 1-based
-    rows: tuple  # friction pairs or description names
+    joints: tuple[int, ...]
+    rows: tuple[Row, ...]
     caption: str
 
-    def experiment(self, row, controller: str, duration: float) -> Experiment:
+    def experiment(self, row: Row, controller: str, duration: float) -> Experiment:
+        """The experiment behind `row` of this table for `controller` ("rc" or "ct")."""
         if isinstance(row, str):
             return Experiment(self.trajectory, controller, row, (0.0, 0.0), duration)
         return Experiment(self.trajectory, controller, "D0", row, duration)
@@ -61,74 +71,6 @@ TABLES = (
     TableSpec(4, "B", (1, 2, 3), FRICTION_ROWS, "trajectory B, friction (model-structure error), D0"),
     TableSpec(5, "B", (1, 2, 3), DESCRIPTION_ROWS, "trajectory B, parametric error, no friction"),
 )
-
-# The thesis' values, transcribed: THESIS[table][joint][row] = (e17 RC, e17 CT, u17 RC, u17 CT,
-# e0 RC, e0 CT, u0 RC, u0 CT).
-_A_FRICTION = {
-    (0.0, 0.0): (0.0026, 0.0804, 324.86, 322.33, 0.0043, 0.0965, 347.36, 344.67),
-    (0.0, 0.01): (0.0026, 0.2197, 324.90, 316.33, 0.0043, 0.2779, 347.39, 338.28),
-    (0.0, 0.1): (0.0026, 0.2696, 325.32, 314.76, 0.0043, 0.3288, 347.76, 336.55),
-    (0.01, 0.0): (0.0026, 0.2228, 324.92, 316.22, 0.0043, 0.2811, 347.40, 338.17),
-    (0.01, 0.01): (0.0026, 0.2284, 324.96, 316.04, 0.0043, 0.2868, 347.44, 337.97),
-    (0.1, 0.0): (0.0026, 0.3009, 325.55, 313.82, 0.0043, 0.3606, 347.96, 335.52),
-    (0.1, 0.1): (0.0026, 0.3553, 326.18, 312.28, 0.0043, 0.4160, 348.53, 335.80),
-}
-_A_DESCRIPTIONS = {
-    "D0": (0.0026, 0.0804, 324.86, 322.33, 0.0043, 0.0965, 347.36, 344.67),
-    "D1": (0.0026, 0.0833, 324.17, 321.81, 0.0044, 0.1123, 349.66, 347.02),
-    "D2": (0.0026, 0.0924, 323.72, 321.61, 0.0045, 0.1355, 352.45, 349.81),
-    "D3": (0.0026, 0.1211, 324.14, 322.82, 0.0045, 0.1841, 357.62, 355.12),
-}
-_B_FRICTION = {
-    1: {
-        (0.0, 0.0): (0.0004, 0.6612, 53.45, 74.47, 0.0007, 0.6933, 56.69, 78.54),
-        (0.0, 0.01): (0.0004, 0.6635, 53.92, 74.77, 0.0007, 0.6958, 57.19, 78.85),
-        (0.0, 0.1): (0.0005, 0.6783, 58.13, 76.90, 0.0007, 0.7120, 61.64, 81.17),
-        (0.01, 0.0): (0.0004, 0.6642, 54.16, 74.88, 0.0007, 0.6965, 57.45, 78.98),
-        (0.01, 0.01): (0.0004, 0.6651, 54.63, 75.06, 0.0007, 0.6976, 57.94, 79.18),
-        (0.1, 0.0): (0.0005, 0.6866, 60.59, 78.17, 0.0008, 0.7212, 64.25, 82.56),
-        (0.1, 0.1): (0.0005, 0.7055, 65.27, 80.73, 0.0008, 0.7417, 69.20, 85.33),
-    },
-    2: {
-        (0.0, 0.0): (0.0028, 0.4022, 347.07, 336.83, 0.0046, 0.4690, 370.91, 360.02),
-        (0.0, 0.01): (0.0028, 0.4076, 347.31, 336.74, 0.0046, 0.4745, 371.16, 359.92),
-        (0.0, 0.1): (0.0028, 0.4560, 349.51, 335.94, 0.0046, 0.5240, 373.41, 359.02),
-        (0.01, 0.0): (0.0028, 0.4106, 347.43, 336.68, 0.0046, 0.4776, 371.28, 359.86),
-        (0.01, 0.01): (0.0028, 0.4159, 347.67, 336.58, 0.0046, 0.4830, 371.53, 359.74),
-        (0.1, 0.0): (0.0028, 0.4869, 350.77, 335.49, 0.0046, 0.5555, 374.71, 358.52),
-        (0.1, 0.1): (0.0028, 0.5419, 353.36, 334.88, 0.0046, 0.6116, 377.36, 357.81),
-    },
-    3: {
-        (0.0, 0.0): (0.0029, 5.4007, 360.22, 439.97, 0.0045, 5.7141, 382.80, 466.22),
-        (0.0, 0.01): (0.0029, 5.3959, 360.70, 439.73, 0.0045, 5.7089, 383.31, 465.97),
-        (0.0, 0.1): (0.0029, 5.3478, 365.40, 436.64, 0.0046, 5.6575, 388.25, 462.82),
-        (0.01, 0.0): (0.0029, 5.3927, 361.04, 439.52, 0.0045, 5.7055, 383.67, 465.75),
-        (0.01, 0.01): (0.0029, 5.3868, 361.54, 439.03, 0.0045, 5.6992, 384.19, 465.25),
-        (0.1, 0.0): (0.0030, 5.3196, 369.03, 435.08, 0.0046, 5.6273, 392.09, 461.27),
-        (0.1, 0.1): (0.0030, 5.2718, 375.20, 432.90, 0.0047, 5.5760, 398.58, 459.09),
-    },
-}
-_B_DESCRIPTIONS = {
-    1: {
-        "D0": (0.0004, 0.5570, 48.58, 60.82, 0.0007, 0.6799, 55.27, 72.31),
-        "D1": (0.0004, 0.5425, 46.18, 62.61, 0.0008, 0.6933, 56.88, 75.62),
-        "D2": (0.0004, 0.6114, 51.81, 70.81, 0.0008, 0.7061, 59.00, 78.78),
-        "D3": (0.0004, 0.6612, 53.45, 74.33, 0.0010, 0.7750, 63.69, 78.54),
-    },
-    2: {
-        "D0": (0.0029, 0.3591, 338.29, 343.77, 0.0046, 0.6255, 371.07, 378.31),
-        "D1": (0.0029, 0.3448, 340.17, 339.62, 0.0046, 0.5208, 369.34, 369.21),
-        "D2": (0.0029, 0.3669, 343.57, 339.07, 0.0047, 0.4845, 370.05, 365.38),
-        "D3": (0.0029, 0.4022, 347.07, 336.83, 0.0047, 0.4690, 370.91, 360.02),
-    },
-    3: {
-        "D0": (0.0029, 4.7297, 272.54, 335.33, 0.0044, 5.5503, 325.25, 391.15),
-        "D1": (0.0029, 4.9094, 293.85, 367.81, 0.0044, 5.5278, 333.86, 410.56),
-        "D2": (0.0030, 5.1218, 326.40, 401.61, 0.0045, 5.6097, 359.35, 437.60),
-        "D3": (0.0030, 5.4007, 360.83, 439.82, 0.0045, 5.7141, 382.80, 466.22),
-    },
-}
-THESIS = {2: {2: _A_FRICTION}, 3: {2: _A_DESCRIPTIONS}, 4: _B_FRICTION, 5: _B_DESCRIPTIONS}
 
 # Figs. 14-34: (first figure number, trajectory, description, friction, signals, joints 1-based)
 FIGURES = (
@@ -200,7 +142,8 @@ def run_all(jobs: list[Experiment], options: PlantOptions, generated: str | None
     return results
 
 
-def ours(results: dict[Experiment, Result], table: TableSpec, joint: int, row, duration: float) -> tuple[float, ...]:
+def ours(results: dict[Experiment, Result], table: TableSpec, joint: int, row: Row,
+         duration: float) -> tuple[float, ...]:
     """Our 8 numbers of one table row, in the thesis' column order."""
     values = []
     for quantity, start in COLUMNS:
@@ -210,15 +153,12 @@ def ours(results: dict[Experiment, Result], table: TableSpec, joint: int, row, d
     return tuple(values)
 
 
-def _row_label(row) -> str:
+def _row_label(row: Row) -> str:
     return row if isinstance(row, str) else f"{row[0]:g}, {row[1]:g}"
 
 
-def _number(value: float, quantity: str) -> str:
-    return f"{value:.4f}" if quantity == "e" else f"{value:.2f}"
-
-
 def markdown_tables(results: dict[Experiment, Result], duration: float, options: PlantOptions) -> str:
+    """tables.md: Tables 2-5, every cell ours beside the thesis'."""
     lines = ["# Case 2: Tables 2-5 on the MuJoCo plant", "",
              "Each cell: **ours** / thesis; ∫a-b abs(x) is the integral of abs(x) dt from a s to b s "
              "(b = the run's duration). e in rad s, u (= nu) in rad/s. "
@@ -233,7 +173,7 @@ def markdown_tables(results: dict[Experiment, Result], duration: float, options:
             for row in table.rows:
                 mine = ours(results, table, joint, row, duration)
                 thesis = THESIS[table.number][joint][row]
-                cells = [f"**{_number(m, COLUMNS[i // 2][0])}** / {_number(t, COLUMNS[i // 2][0])}"
+                cells = [f"**{format_metric(m, COLUMNS[i // 2][0])}** / {format_metric(t, COLUMNS[i // 2][0])}"
                          for i, (m, t) in enumerate(zip(mine, thesis))]
                 lines.append(f"| {_row_label(row)} | " + " | ".join(cells) + " |")
             lines.append("")
@@ -241,10 +181,12 @@ def markdown_tables(results: dict[Experiment, Result], duration: float, options:
 
 
 def describe_plant(options: PlantOptions) -> str:
+    """The plant's integrator and step, for the reports."""
     return f"{options.integrator} integrator, {options.timestep * 1e6:g} us step, controller every 1 ms"
 
 
 def write_csv(path: Path, results: dict[Experiment, Result], duration: float) -> None:
+    """tables.csv: one line per cell of Tables 2-5 (ours and the thesis')."""
     with path.open("w", newline="") as stream:
         writer = csv.writer(stream)
         writer.writerow(["table", "trajectory", "joint", "row", "quantity", "window_s", "controller", "ours", "thesis"])
@@ -270,18 +212,20 @@ class Check:
     thesis_evidence: str
 
 
-Lookup = Callable[[TableSpec, int, object, str, str], float]
+Lookup = Callable[[TableSpec, int, Row, str, str], float]
 """value(table, joint, row, controller, column key "e_17" | "u_17" | "e_0" | "u_0")."""
 _THESIS_INDEX = {"e_17": 0, "u_17": 2, "e_0": 4, "u_0": 6}
 
 
 def our_lookup(results: dict[Experiment, Result], duration: float) -> Lookup:
-    def value(table: TableSpec, joint: int, row, controller: str, key: str) -> float:
+    """The `Lookup` of our numbers."""
+    def value(table: TableSpec, joint: int, row: Row, controller: str, key: str) -> float:
         return results[table.experiment(row, controller, duration)].metrics[key][joint - 1]
     return value
 
 
-def thesis_lookup(table: TableSpec, joint: int, row, controller: str, key: str) -> float:
+def thesis_lookup(table: TableSpec, joint: int, row: Row, controller: str, key: str) -> float:
+    """The `Lookup` of the thesis' printed numbers."""
     return THESIS[table.number][joint][row][_THESIS_INDEX[key] + (controller == "ct")]
 
 
@@ -325,7 +269,8 @@ def conclusions(results: dict[Experiment, Result], duration: float) -> list[Chec
     ours_claims, thesis_claims = _claims(our_lookup(results, duration)), _claims(thesis_lookup)
     checks = [Check(claim, holds, evidence, thesis_holds, thesis_evidence)
               for (claim, holds, evidence), (_, thesis_holds, thesis_evidence) in zip(ours_claims, thesis_claims)]
-    limits = {e.name: r.samples_at_joint_limits for e, r in results.items() if r.samples_at_joint_limits}
+    limits = {e.name: r.samples_at_joint_limits for e, r in sorted(results.items(), key=lambda item: item[0].name)
+              if r.samples_at_joint_limits}  # sorted: the workers finish in any order
     checks.append(Check("No run reaches a joint limit (the thesis chose references far from them)", not limits,
                         "runs at a limit (samples): " + (", ".join(f"{k} ({v})" for k, v in limits.items()) or "none"),
                         None, "not reported"))
@@ -333,6 +278,7 @@ def conclusions(results: dict[Experiment, Result], duration: float) -> list[Chec
 
 
 def summary_markdown(checks: list[Check], results: dict[Experiment, Result], integrator_check: str) -> str:
+    """summary.md: every checked conclusion on our numbers and the thesis', and the run costs."""
     held = sum(check.holds for check in checks)
     walls = [r.wall_time for r in results.values()]
     cpus = [r.cpu_time for r in results.values()]
@@ -377,22 +323,18 @@ def integrator_check(results: dict[Experiment, Result], duration: float, options
     return "\n".join(lines)
 
 
-def plot_figures(results: dict[Experiment, Result], out_dir: Path) -> list[Path]:
+def plot_figures(results: dict[Experiment, Result], duration: float, out_dir: Path) -> list[Path]:
     """Figs. 14-34 as PNG: RC and CT of one experiment per figure, full run and last 3 s."""
     paths = []
     for first, trajectory, description, friction, signals, joints in FIGURES:
         number = first
-        runs = {c.upper(): results[Experiment(trajectory, c, description, friction, _duration(results))].rollout
+        runs = {c.upper(): results[Experiment(trajectory, c, description, friction, duration)].rollout
                 for c in ("rc", "ct")}
         for joint in joints:
             for signal in signals:
                 paths.append(_plot(runs, signal, joint, number, trajectory, description, friction, out_dir))
                 number += 1
     return paths
-
-
-def _duration(results: dict[Experiment, Result]) -> float:
-    return next(iter(results)).duration
 
 
 def _plot(runs: dict[str, Rollout], signal: str, joint: int, number: int, trajectory: str,
@@ -419,27 +361,25 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=60.0, help="simulated time per rollout [s] (default 60)")
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                         help="worker processes (default %(default)s)")
-    parser.add_argument("--generated", default=None, metavar="DIR",
-                        help="folder of the generated run-time-parameter C (default generated/wam7_params)")
-    parser.add_argument("--integrator", choices=("Euler", "implicitfast", "RK4"), default=SIMULATION_OPTIONS.integrator,
-                        help="MuJoCo integrator of the plant, 100 us step (default %(default)s; RK4 is ~4x slower)")
+    add_plant_arguments(parser)
     parser.add_argument("--no-integrator-check", action="store_true",
                         help="skip rerunning Table 3's D0 and D3 rows with RK4")
     parser.add_argument("--out", type=Path, default=Path("results/tables"), help="output folder")
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.duration <= STEADY_STATE_FROM:
-        raise SystemExit(f"python -m wamrc tables: --duration must exceed {STEADY_STATE_FROM:g} s "
-                         f"(the steady-state columns start there), got {args.duration:g}")
+    if not args.duration > STEADY_STATE_FROM:
+        raise input_error("tables", f"--duration must exceed {STEADY_STATE_FROM:g} s (the steady-state "
+                          f"columns start there), got {args.duration:g}")
     if args.jobs < 1:
-        raise SystemExit(f"python -m wamrc tables: --jobs must be at least 1, got {args.jobs}")
+        raise input_error("tables", f"--jobs must be at least 1, got {args.jobs}")
+    load_generated(load("wam7"), args.generated, "tables")  # checked (and compiled) once, before the workers
     args.out.mkdir(parents=True, exist_ok=True)
     options = replace(SIMULATION_OPTIONS, integrator=args.integrator)
     results = run_all(experiments(args.duration), options, args.generated, args.jobs, "tables")
     (args.out / "tables.md").write_text(markdown_tables(results, args.duration, options))
     write_csv(args.out / "tables.csv", results, args.duration)
-    figures = plot_figures(results, args.out / "figures")
+    figures = plot_figures(results, args.duration, args.out / "figures")
     check_text = ("(skipped)" if args.no_integrator_check or options.integrator == "RK4"
                   else integrator_check(results, args.duration, options, args.generated, args.jobs))
     checks = conclusions(results, args.duration)

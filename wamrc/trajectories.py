@@ -149,6 +149,7 @@ class JointTrajectory:
 
     @property
     def n_joints(self) -> int:
+        """Number of joint references."""
         return len(self.joints)
 
     @property

@@ -41,14 +41,15 @@ class Plant:
         field = self.model.numeric(FRICTION_FIELD).id
         start = self.model.numeric_adr[field]
         self._friction_coefficients = self.model.numeric_data[start:start + 3 * self.ndof]  # a view
-        self.friction = (0.0, 0.0)
 
     @property
     def ndof(self) -> int:
+        """Number of joints N."""
         return self.robot.ndof
 
     @property
     def timestep(self) -> float:
+        """The plant's integration step [s] (PlantOptions.timestep)."""
         return float(self.model.opt.timestep)
 
     def set_friction(self, d0: float, d1: float) -> None:
@@ -61,19 +62,15 @@ class Plant:
         coefficients = self._friction_coefficients.reshape(self.ndof, 3)
         coefficients[:, 0] = d0
         coefficients[:, 1] = d1
-        self.friction = (float(d0), float(d1))
 
     def reset(self, q: np.ndarray | None = None, qd: np.ndarray | None = None) -> None:
+        """Back to t = 0 at (q, qd) (default rest at q = 0); the friction coefficients stay."""
         mujoco.mj_resetData(self.model, self.data)
         if q is not None:
             self.data.qpos[:] = q
         if qd is not None:
             self.data.qvel[:] = qd
         mujoco.mj_forward(self.model, self.data)
-
-    @property
-    def time(self) -> float:
-        return float(self.data.time)
 
     @property
     def q(self) -> np.ndarray:

@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
+import mujoco
 import numpy as np
 import sympy as sp
 
@@ -103,8 +104,6 @@ def _numbers(values) -> str:
 
 
 def _quaternion(rotation: np.ndarray) -> np.ndarray:
-    import mujoco
-
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rotation, dtype=float).reshape(9))
     return quat

@@ -1,0 +1,30 @@
+"""Command-line pieces shared by the `python -m wamrc` commands: comma-separated number
+arguments and the one-line error for a bad input."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+
+
+def comma_separated(count: int, names: str) -> Callable[[str], tuple[float, ...]]:
+    """An argparse type: `count` finite numbers separated by commas, e.g. names="d0,d1"."""
+
+    def parse(text: str) -> tuple[float, ...]:
+        try:
+            values = tuple(float(part) for part in text.split(","))
+        except ValueError:
+            values = ()
+        if len(values) != count or not all(math.isfinite(value) for value in values):
+            raise argparse.ArgumentTypeError(
+                f"expected {names} ({count} finite numbers separated by commas), got {text!r}")
+        return values
+
+    return parse
+
+
+def input_error(command: str, message: str) -> SystemExit:
+    """The exit of `python -m wamrc COMMAND` on a bad input: one line on stderr, status 1
+    (`raise input_error(...) from None`, so no traceback is printed)."""
+    return SystemExit(f"python -m wamrc {command}: {message}")
