@@ -14,11 +14,9 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-import sympy as sp
 
-from gen.geometry import link_transform
+from gen.geometry import constant_transform
 from gen.robot import Robot
-from gen.symbolic import SYMPY
 from gen.urdf_models import panda_arm_urdf_model, ur5_urdf_model
 
 PREFIX = Path(pin.__file__).parents[4]  # site-packages/cmeel.prefix: Pinocchio's headers and libraries
@@ -36,12 +34,6 @@ def pinocchio_model(robot: Robot) -> tuple[pin.Model, str]:
     return model_from_robot(robot), f"robot file {robot.source.name}"
 
 
-def _constant_part(robot: Robot, index: int) -> pin.SE3:
-    """^{i-1}T_i at q = 0, i.e. the DH row without the joint motion Rz(q) / Tz(q)."""
-    matrix = link_transform(robot.links[index], robot.convention, sp.Integer(0), SYMPY)
-    return pin.SE3(np.array(matrix.evalf(), dtype=float))
-
-
 def model_from_robot(robot: Robot) -> pin.Model:
     """Standard DH: ^{i-1}T_i(q) = Rz(q) C_i, so joint i sits in frame i-1 and link i's inertia
     (frame i) is C_i-transformed into it. Modified DH: ^{i-1}T_i(q) = C_i Rz(q)."""
@@ -50,7 +42,7 @@ def model_from_robot(robot: Robot) -> pin.Model:
     model.gravity.linear = np.array(robot.gravity, dtype=float)
     parent, previous = 0, pin.SE3.Identity()
     for i, link in enumerate(robot.links):
-        constant = _constant_part(robot, i)
+        constant = pin.SE3(constant_transform(link, robot.convention))
         inertia = pin.Inertia(link.mass, np.array(link.com), np.array(link.inertia_tensor()))
         if robot.convention == "standard":
             placement, inertia = previous, constant.act(inertia)

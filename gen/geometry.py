@@ -10,10 +10,11 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 import sympy as sp
 
 from gen.robot import Link, Robot
-from gen.symbolic import Backend
+from gen.symbolic import SYMPY, Backend
 
 
 def exact_cos_sin(angle: sp.Expr) -> tuple[sp.Expr, sp.Expr]:
@@ -74,3 +75,8 @@ def link_transform(link: Link, convention: str, q: Any, backend: Backend) -> Any
 def link_transforms(robot: Robot, q: Any, backend: Backend) -> list[Any]:
     """[^0T_1, ^1T_2, ..., ^{N-1}T_N] at joint vector q."""
     return [link_transform(link, robot.convention, q[i], backend) for i, link in enumerate(robot.links)]
+
+
+def constant_transform(link: Link, convention: str) -> np.ndarray:
+    """^{i-1}T_i at q = 0 as floats: the DH row without its joint motion Rz(q) / Tz(q)."""
+    return np.array(link_transform(link, convention, sp.Integer(0), SYMPY).evalf(17), dtype=float)

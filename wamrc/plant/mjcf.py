@@ -20,11 +20,9 @@ from xml.sax.saxutils import quoteattr
 
 import mujoco
 import numpy as np
-import sympy as sp
 
-from gen.geometry import link_transform
+from gen.geometry import constant_transform
 from gen.robot import Robot
-from gen.symbolic import SYMPY
 
 INTEGRATORS = ("RK4", "implicitfast", "Euler", "implicit")
 FRICTION_FIELD = "wamrc_friction"  # custom numeric: d0, d1, R per joint (eq. 169), read by the callback
@@ -70,15 +68,9 @@ class BodyFrame:
     next_joint_path: tuple[np.ndarray, ...]  # polyline (body coords) to the next joint's origin
 
 
-def numeric_link_transform(robot: Robot, i: int, q: float = 0.0) -> np.ndarray:
-    """^{i-1}T_i of link i (0-based index) at joint value q, as a float array (gen.geometry)."""
-    transform = link_transform(robot.links[i], robot.convention, sp.Float(q) if q else sp.Integer(0), SYMPY)
-    return np.array(transform.evalf(17), dtype=float)
-
-
 def body_frames(robot: Robot) -> list[BodyFrame]:
     """The MuJoCo body frame of every link (see the module docstring)."""
-    at_zero = [numeric_link_transform(robot, i) for i in range(robot.ndof)]
+    at_zero = [constant_transform(link, robot.convention) for link in robot.links]
     frames = []
     for i, link in enumerate(robot.links):
         if robot.convention == "standard":
