@@ -8,10 +8,11 @@
  *             missed (then tau_c[k] = tau_c[k-1] and the controller does not advance);
  *   actuate:  apply tau_c[k - delay] (0 before the first command) for plant_steps[k] MuJoCo steps
  *             (zero-order hold; friction, eq. 169, is added by the passive callback inside every
- *             step, eq. 171).
+ *             step, eq. 171), by the plant's own stepping (plant_step.c, as Plant.step).
  * The controller is reached through the function pointer `controller_step` on the caller's
- * controller state (wamrc.control.firmware loads it), MuJoCo through `step` (mj_step of the
- * libmujoco the Python bindings loaded), so this file needs only the MuJoCo headers. A
+ * controller state (wamrc.control.firmware loads it), MuJoCo through `plant_step` with `step`
+ * (mj_step of the libmujoco the Python bindings loaded) and `timer` (its mjcb_time), so this
+ * file needs only the MuJoCo headers. A
  * single-precision controller (`single` set) gets its inputs rounded to float and its torque
  * widened back. With no imperfection the loop is the thesis' loop, and it is the Python
  * engine's loop operation for operation in every case (tests/test_case2.py, tests/test_runner.py). */
@@ -26,7 +27,8 @@
 /* NAME_controller_step with the controller, real and status types erased */
 typedef int (*wamrc_controller_step)(void *controller, const void *q, const void *qd, const void *r,
                                      const void *rd, const void *rdd, void *tau, void *status);
-typedef void (*wamrc_step)(const mjModel *m, mjData *d);
+typedef void (*wamrc_mj_step)(const mjModel *m, mjData *d);
+typedef void (*wamrc_plant_step)(mjModel *m, mjData *d, int nstep, wamrc_mj_step step, mjfTime *timer);
 
 typedef struct {
     int ndof, nticks;
@@ -37,7 +39,9 @@ typedef struct {
     void *status;                 /* a NAME_controller_status ... */
     const void *status_nu;        /* ... and its nu member */
     int single;                   /* 1: the controller's reals are float */
-    wamrc_step step;
+    wamrc_plant_step plant_step;  /* plant_step.c's wamrc_plant_step ... */
+    wamrc_mj_step step;           /* ... and its mj_step and mjcb_time */
+    mjfTime *timer;
     /* sensing and actuation */
     const double *resolution;     /* ndof: encoder step [rad]; 0: no quantisation */
     const double *position_noise; /* nticks x ndof, added to q_m */
@@ -112,12 +116,12 @@ static int control(const wamrc_loop *loop, int k)
 
 /* Returns 0, -1 if ndof is out of range, or k + 1 if MuJoCo flagged bad accelerations (and
  * reset the state) after sample k. */
-int wamrc_closed_loop(const mjModel *m, mjData *d, wamrc_loop *loop)
+int wamrc_closed_loop(mjModel *m, mjData *d, wamrc_loop *loop)
 {
     const int n = loop->ndof;
     const size_t row = (size_t)n * sizeof(double);
     double v[WAMRC_MAX_DOF];
-    int k, j, s;
+    int k, j;
     if (n < 1 || n > WAMRC_MAX_DOF) {
         return -1;
     }
@@ -143,9 +147,7 @@ int wamrc_closed_loop(const mjModel *m, mjData *d, wamrc_loop *loop)
             loop->tau_applied[at + j] = applied != NULL ? applied[j] : 0.0;
             d->qfrc_applied[j] = loop->tau_applied[at + j];
         }
-        for (s = 0; s < loop->plant_steps[k]; s++) {
-            loop->step(m, d);
-        }
+        loop->plant_step(m, d, loop->plant_steps[k], loop->step, loop->timer);
         if (d->warning[mjWARN_BADQACC].number > 0) {
             return k + 1;
         }

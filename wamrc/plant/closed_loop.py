@@ -29,13 +29,12 @@ import numpy as np
 from wamrc.control.firmware import FirmwareController
 from wamrc.control.linearization import FeedbackLinearization
 from wamrc.control.repetitive import Controller
-from wamrc.plant.native import load_library
-from wamrc.plant.simulator import Plant
+from wamrc.plant.native import MJ_STEP, MJCB_TIME, load_library
+from wamrc.plant.simulator import Plant, plant_step_function
 
 SOURCE = Path(__file__).with_name("closed_loop.c")
 MAX_DOF = 32
 """WAMRC_MAX_DOF of closed_loop.c."""
-_MUJOCO = ctypes.CDLL(str(next(Path(mujoco.__file__).parent.glob("libmujoco.so*"))))
 _DOUBLES = ctypes.POINTER(ctypes.c_double)
 _INTS = ctypes.POINTER(ctypes.c_int)
 SIGNALS = ("q", "qd", "q_measured", "qd_measured", "nu", "tau", "tau_applied")
@@ -82,7 +81,7 @@ class _Loop(ctypes.Structure):
         ("r", _DOUBLES), ("rd", _DOUBLES), ("rdd", _DOUBLES),
         ("controller_step", ctypes.c_void_p), ("controller", ctypes.c_void_p),
         ("status", ctypes.c_void_p), ("status_nu", ctypes.c_void_p), ("single", ctypes.c_int),
-        ("step", ctypes.c_void_p),
+        ("plant_step", ctypes.c_void_p), ("step", ctypes.c_void_p), ("timer", ctypes.c_void_p),
         ("resolution", _DOUBLES), ("position_noise", _DOUBLES), ("velocity_noise", _DOUBLES),
         ("estimate_velocity", ctypes.c_int), ("velocity_filter", ctypes.c_double),
         ("sample_time", ctypes.c_double), ("missed", ctypes.POINTER(ctypes.c_ubyte)),
@@ -124,7 +123,8 @@ def run_closed_loop(plant: Plant, controller: FirmwareController, reference: tup
         ndof=ndof, nticks=nticks,
         controller_step=controller.step_address, controller=controller.address,
         status=controller.status_address, status_nu=controller.status_address + type(controller.status).nu.offset,
-        single=int(controller.precision == "float"), step=ctypes.cast(_MUJOCO.mj_step, ctypes.c_void_p),
+        single=int(controller.precision == "float"),
+        plant_step=ctypes.cast(plant_step_function(), ctypes.c_void_p), step=MJ_STEP, timer=MJCB_TIME,
         estimate_velocity=int(conditions.velocity_filter is not None),
         velocity_filter=conditions.velocity_filter or 0.0, sample_time=conditions.sample_time,
         actuator_delay=conditions.actuator_delay, **pointer,

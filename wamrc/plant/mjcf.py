@@ -52,9 +52,10 @@ class PlantOptions:
     step, no joint damping, no armature, no contacts, joint limits on.
 
     Integrator: MuJoCo's semi-implicit Euler. It is the only choice that runs the thesis'
-    600,000 steps of a 60 s rollout in a few seconds here (about 4 us per step on the 2-core
-    CI machine; RK4 costs four forward passes, about 16 us). For this model (no damping, no
-    actuators) "implicitfast" gives bit-identical results at 10 % more cost. Against RK4 at
+    600,000 steps of a 60 s rollout in about a second here (1.6 us per step of the WAM's closed
+    loop on the 2-core CI machine, with wamrc/plant/plant_step.c; RK4 costs four forward passes,
+    6.6 us). For this model (no damping, no actuators) "implicitfast" gives bit-identical
+    results at 18 % more cost. Against RK4 at
     the same 100 us step the sampled joint angles differ by at most about 1.5e-4 rad; the
     tables' int |u| by < 0.03 %, their int |e| by 1-2 % for RC and up to 8 % for CT with D0 and
     no friction (whose error is only the zero-order-hold residue), and every conclusion of

@@ -1,6 +1,7 @@
-"""Build and load the plant's small C pieces (friction callback, closed loop) against the
-headers shipped in the mujoco wheel, with wamrc.dynamics.compiled's cached, atomic build; the cache key
-includes the MuJoCo version. Libraries go to plant/ of the per-user cache (gen.cache)."""
+"""Build and load the plant's small C pieces (friction callback, stepping, closed loop) against
+the headers shipped in the mujoco wheel, with wamrc.dynamics.compiled's cached, atomic build; the
+cache key includes the MuJoCo version. Libraries go to plant/ of the per-user cache (gen.cache).
+They reach MuJoCo through pointers into `MUJOCO`, the libmujoco the Python bindings loaded."""
 
 from __future__ import annotations
 
@@ -14,6 +15,10 @@ from gen.cache import cache_dir
 from wamrc.dynamics.compiled import build_library
 
 HEADERS = Path(mujoco.__file__).parent / "include"
+MUJOCO = ctypes.CDLL(str(next(Path(mujoco.__file__).parent.glob("libmujoco.so*"))))
+MJ_STEP = ctypes.cast(MUJOCO.mj_step, ctypes.c_void_p)
+MJCB_TIME = ctypes.addressof(ctypes.c_void_p.in_dll(MUJOCO, "mjcb_time"))
+"""The address of MuJoCo's global profiler-timer callback."""
 
 
 @cache

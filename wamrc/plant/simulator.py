@@ -8,6 +8,7 @@ in the controller's feedback linearisation (wamrc.control.linearization).
 
 from __future__ import annotations
 
+import ctypes
 from pathlib import Path
 
 import mujoco
@@ -15,11 +16,20 @@ import numpy as np
 
 from gen.robot import Robot
 from wamrc.plant.mjcf import FRICTION_FIELD, PlantError, PlantOptions, body_frames, compile_plant, mjcf
-from wamrc.plant.native import load_library
+from wamrc.plant.native import MJ_STEP, MJCB_TIME, load_library
 
 __all__ = ["Plant", "PlantError", "PlantOptions", "body_frames", "mjcf", "install_friction_callback"]
 
 FRICTION_SOURCE = Path(__file__).with_name("friction_passive.c")
+STEP_SOURCE = Path(__file__).with_name("plant_step.c")
+
+
+def plant_step_function() -> ctypes._CFuncPtr:
+    """plant_step.c's wamrc_plant_step(m, d, nstep, mj_step, &mjcb_time)."""
+    function = load_library(STEP_SOURCE).wamrc_plant_step
+    function.restype = None
+    function.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
+    return function
 
 
 def install_friction_callback() -> None:
@@ -42,6 +52,7 @@ class Plant:
         self.xml = compiled.spec.to_xml()
         self.model, self.simulated, self.warnings = compiled.model, compiled.simulated, compiled.warnings
         self.data = mujoco.MjData(self.model)
+        self._step = plant_step_function()
         install_friction_callback()
         field = self.model.numeric(FRICTION_FIELD).id
         start = self.model.numeric_adr[field]
@@ -120,9 +131,13 @@ class Plant:
         return self.data.qvel
 
     def step(self, tau: np.ndarray, nstep: int = 1) -> None:
-        """Apply tau (held, zero-order) for `nstep` plant steps; friction is added inside."""
+        """Apply tau (held, zero-order) for `nstep` plant steps; friction is added inside.
+
+        The steps are MuJoCo's mj_step, bit for bit, made cheaper by plant_step.c (constraint
+        stage skipped while no joint limit is active, profiler timer suspended: d.timer stays
+        unrecorded). During a step the model's disable flags change; they are restored after."""
         self.data.qfrc_applied[:] = tau
-        mujoco.mj_step(self.model, self.data, nstep=nstep)
+        self._step(self.model._address, self.data._address, nstep, MJ_STEP, MJCB_TIME)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """MuJoCo's joint-space inertia M(q) (dense)."""
