@@ -86,7 +86,7 @@ def test_short_runs_have_a_steady_window_in_their_second_half():
 ALL_IMPERFECTIONS = dict(encoder_counts=4096, velocity_cutoff=100.0, position_noise=1e-5, velocity_noise=1e-3,
                          payload={"mass": 1.0, "com": [0.0, 0.01, 0.05], "inertia": [1e-3, 2e-3, 1e-3, 0, 0, 0]},
                          description="D2", link_scale=[1.1] * 7, period_mismatch=0.03, actuator_delay=2,
-                         jitter=2e-4, missed_steps=0.05, seed=7)
+                         jitter=2e-4, missed_steps=0.05, rounding=1, seed=7)
 
 
 @pytest.mark.parametrize("name", [*sorted(ALL_IMPERFECTIONS.keys() - {"seed"}), "all"])
@@ -102,6 +102,25 @@ def test_c_engine_equals_python_engine_for_every_imperfection(name):
 def test_python_engine_refuses_what_only_c_has():
     with pytest.raises(ExperimentError, match="imperfections.saturation: torque saturation is in the C"):
         rollout(experiment(0.1, saturation=True), "python")
+
+
+def test_rounding_moves_every_reference_value_by_one_unit_in_the_last_place():
+    """The `rounding` imperfection: each of r, r', r'' one ulp up or down, both directions, a
+    pattern per value of `rounding`, the noise seed's sequences untouched; the rollout runs on it."""
+    resolved = resolve(parse_experiment(experiment(0.3, position_noise=1e-5, seed=4)))
+    spec = parse_experiment(experiment(0.3, position_noise=1e-5, seed=4, rounding=2))
+    moved = spec.imperfections.reference(resolved.reference)
+    for before, after in zip(resolved.reference, moved):
+        up, down = after == np.nextafter(before, np.inf), after == np.nextafter(before, -np.inf)
+        assert np.all(up | down) and 0.3 < up.mean() < 0.7
+    again = parse_experiment(experiment(0.3, rounding=2)).imperfections.reference(resolved.reference)
+    other = parse_experiment(experiment(0.3, rounding=3)).imperfections.reference(resolved.reference)
+    np.testing.assert_array_equal(again.position, moved.position)
+    assert not np.array_equal(other.position, moved.position)
+    conditions = [s.imperfections.conditions(resolved.robot, resolved.nticks, 1e-3, 1e-4)
+                  for s in (resolved.spec, spec)]
+    np.testing.assert_array_equal(conditions[0].position_noise, conditions[1].position_noise)
+    np.testing.assert_array_equal(simulate(resolve(spec)).reference, moved.position)
 
 
 def test_quantisation_measures_whole_encoder_counts():
@@ -318,6 +337,7 @@ def test_plain_differenced_velocity_is_an_infinite_cutoff():
     ({"imperfections": {"jitter": 6e-4}}, "imperfections.jitter: "),
     ({"imperfections": {"link_scale": [1.0]}}, "imperfections.link_scale: needs 7 factors"),
     ({"imperfections": {"encoder_counts": 0}}, "imperfections.encoder_counts: must be an integer >= 1"),
+    ({"imperfections": {"rounding": True}}, "imperfections.rounding: must be an integer >= 0"),
     ({"reference": {"trajectory": "C"}}, "reference.trajectory: unknown value 'C'"),
 ])
 def test_validation_names_the_field_and_the_reason(change, message):

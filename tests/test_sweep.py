@@ -172,3 +172,31 @@ def test_robustness_study_short(tmp_path):
     mismatch = (out / "mismatch.md").read_text()
     assert "- RC thesis against CT 11280/303, task period longer" in mismatch
     assert "- RC as-built against CT 10985/163, task period shorter" in mismatch
+
+
+def test_rounding_report_names_what_the_last_bits_change():
+    """robustness.rounding_markdown on made-up rows: a 2 % move, a bounded verdict that flips and
+    an RC-against-CT comparison that swaps are each reported."""
+    from wamrc.control.gains import THESIS_GAINS
+    from wamrc.experiments import robustness
+
+    laws = (robustness.Contender("CT", {"law": "ct", "gains": "thesis"}),
+            robustness.Contender("RC", {"law": "rc", "gains": "thesis"}, THESIS_GAINS),
+            robustness.Contender("CT at RC", {"law": "ct", "gains": "thesis"}, baseline_of="RC"))
+    metrics = dict(e_peak=1e-3, tau_ratio=0.5, u_0=1.0, feedback=1.0, u_hf=1.0)
+
+    def row(e_ss: float, bounded: bool = True) -> dict:
+        return {"e_ss": e_ss, "bounded": bounded, **metrics}
+
+    nominal = {"a": (1.0, 0.5, 0.8), "b": (1.0, 0.5, 0.8), **{f"{m:+g} %": (1.0, 0.5, 0.8) for m in robustness.MISMATCHES}}
+    rows = {(condition, law.name): row(e) for condition, values in nominal.items() for law, e in zip(laws, values)}
+    rows.update({(*key, "1"): dict(value) for key, value in rows.items()})
+    rows[("a", "RC", "1")] = row(0.51)
+    rows[("a", "CT at RC", "1")] = row(0.4)
+    rows[("b", "RC", "1")] = row(0.5, bounded=False)
+    text = robustness.rounding_markdown(rows, laws, ["a", "b"], 1)
+    assert "| a | 0 % | 2 % | 50 % |" in text  # |0.51 - 0.5| / 0.51 and |0.4 - 0.8| / 0.8
+    assert "| b | 0 % | ✗ | 0 % |" in text
+    assert "Bounded verdicts that change: b, RC." in text
+    assert "RC-against-CT comparisons (steady-state ∫abs(e)) that change: a: RC against CT at RC." in text
+    assert "Mismatch crossings that change: none." in text

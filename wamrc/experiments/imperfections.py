@@ -24,6 +24,12 @@ Plant and model:
   (`parameter_scale`, 10 N values, Robot.standard_parameters order);
 - period mismatch: the task's period is (1 + period_mismatch) L_Ref while the RC's delay stays
   designed for L_Ref (the controller's `period`).
+Another machine:
+- rounding: every value of the reference r, r', r'' moved by one unit in the last place, up or
+  down at random (pattern `rounding` = 1, 2, ...; its own generator, so the other sequences of
+  `seed` stay as they are): the last bits another CPU's math kernels may give (numpy's SIMD sin
+  and cos differ between AVX2 and AVX-512 machines). A result that changes with it depends on
+  the machine by as much; `python -m wamrc robustness --rounding N` measures it for every cell.
 
 Every random sequence is drawn in numpy from the experiment's seed, one independent stream per
 imperfection (numpy.random.SeedSequence(seed).spawn), so switching one on does not change the
@@ -39,6 +45,7 @@ import numpy as np
 
 from gen.robot import Robot
 from wamrc.plant.closed_loop import LoopConditions
+from wamrc.trajectories import Reference
 
 STREAMS = ("position_noise", "velocity_noise", "jitter", "missed_steps")
 """The random sequences, in the order of their SeedSequence children."""
@@ -73,12 +80,26 @@ class Imperfections:
     actuator_delay: int = 0
     jitter: float = 0.0
     missed_steps: float = 0.0
+    rounding: int = 0  # 0: off
     seed: int = 0
 
     @property
     def random(self) -> bool:
         """Whether any sequence is random (the seed matters)."""
         return bool(self.position_noise or self.velocity_noise or self.jitter or self.missed_steps)
+
+    def stream(self, name: str) -> np.random.Generator:
+        """The random generator of the sequence `name` (one of STREAMS)."""
+        return np.random.default_rng(np.random.SeedSequence(self.seed).spawn(len(STREAMS))[STREAMS.index(name)])
+
+    def reference(self, reference: Reference) -> Reference:
+        """The reference the loop runs on: `reference`, or with `rounding` each of its values one
+        unit in the last place up or down (module docstring)."""
+        if not self.rounding:
+            return reference
+        generator = np.random.default_rng(self.rounding)
+        return Reference(*(np.where(generator.random(np.shape(values)) < 0.5, np.nextafter(values, -np.inf),
+                                    np.nextafter(values, np.inf)) for values in reference))
 
     def resolution(self, robot: Robot) -> np.ndarray:
         """The encoder step per joint [rad] (zeros without quantisation)."""
@@ -102,21 +123,19 @@ class Imperfections:
         """The realised LoopConditions of one rollout of `nticks` samples."""
         ndof = robot.ndof
         substeps = int(round(sample_time / plant_timestep))
-        generators = [np.random.default_rng(child) for child in np.random.SeedSequence(self.seed).spawn(len(STREAMS))]
-        stream = dict(zip(STREAMS, generators))
-        position_noise = (self.position_noise * stream["position_noise"].standard_normal((nticks, ndof))
+        position_noise = (self.position_noise * self.stream("position_noise").standard_normal((nticks, ndof))
                           if self.position_noise else np.zeros((nticks, ndof)))
-        velocity_noise = (self.velocity_noise * stream["velocity_noise"].standard_normal((nticks, ndof))
+        velocity_noise = (self.velocity_noise * self.stream("velocity_noise").standard_normal((nticks, ndof))
                           if self.velocity_noise else np.zeros((nticks, ndof)))
         plant_steps = np.full(nticks, substeps, dtype=np.intc)
         if self.jitter:
             reach = self.jitter_steps(plant_timestep)
-            offsets = stream["jitter"].integers(-reach, reach, size=nticks + 1, endpoint=True)
+            offsets = self.stream("jitter").integers(-reach, reach, size=nticks + 1, endpoint=True)
             offsets[0] = 0
             plant_steps += np.diff(offsets).astype(np.intc)
         missed = np.zeros(nticks, dtype=bool)
         if self.missed_steps:
-            missed = stream["missed_steps"].random(nticks) < self.missed_steps
+            missed = self.stream("missed_steps").random(nticks) < self.missed_steps
             missed[0] = False
         cutoff = self.velocity_cutoff
         return LoopConditions(sample_time, plant_steps, self.resolution(robot), position_noise, velocity_noise,

@@ -22,6 +22,12 @@ above 50 Hz, bounded), the certificates of each condition's linear loop for the 
 model error are not in it), OUT/mismatch.md (RC against CT over period mismatches: where CT
 wins, against CT 64/16 and against CT at the RC's stiffness) and figures. Rollouts run on Dask
 like a sweep (`--scheduler`, `--workers`).
+
+`--rounding N` reruns every cell N more times with the reference one unit in the last place
+off (the `rounding` imperfection, patterns 1..N: another machine's last bits) and writes
+OUT/rounding.md: per cell the largest relative change of each metric, and every bounded verdict,
+RC-against-CT comparison and mismatch crossing that changes. A quantised loop amplifies its
+last bits, so this is how far the tables' digits are the loop's and not this machine's.
 """
 
 from __future__ import annotations
@@ -131,12 +137,18 @@ def documents(duration: float, conditions, laws: tuple[Contender, ...]) -> list[
     return work
 
 
-def run_study(work: list, scheduler: str | None, workers: int | None, label: str) -> dict[tuple[str, str], dict]:
-    rows: dict[tuple[str, str], dict] = {}
+def with_rounding(work: list, pattern: int) -> list[tuple[dict, int, str, int]]:
+    """The tasks of `work` with the reference rounded by `pattern` (keys 'condition|controller|pattern')."""
+    return [({**document, "imperfections": {**document["imperfections"], "rounding": pattern}}, index,
+             f"{key}|{pattern}", seed) for document, index, key, seed in work]
+
+
+def run_study(work: list, scheduler: str | None, workers: int | None, label: str) -> dict[tuple[str, ...], dict]:
+    """The rows of every task, keyed (condition, controller) or (condition, controller, pattern)."""
+    rows: dict[tuple[str, ...], dict] = {}
 
     def keep(row: dict) -> None:
-        condition, name = row["controller"].split("|")
-        rows[(condition, name)] = row
+        rows[tuple(row["controller"].split("|"))] = row
 
     execute(work, scheduler, workers, keep, label=label)
     return rows
@@ -284,6 +296,58 @@ def mismatch_crossings(rows: dict, pairs: list[tuple[str, str]]) -> list[str]:
     return lines
 
 
+def _relative_change(row: dict, other: dict, metric: str) -> float:
+    """|b - a| / max(|a|, |b|) of the metric in two rows (0 if equal, at most 1)."""
+    a, b = row[metric], other[metric]
+    if a == b:
+        return 0.0
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return 1.0
+    return abs(b - a) / max(abs(a), abs(b))
+
+
+def rounding_markdown(rows: dict, laws: tuple[Contender, ...], conditions: list[str], patterns: int) -> str:
+    """OUT/rounding.md (module docstring): how much each cell moves when the reference is rounded
+    differently, and which verdicts, comparisons and crossings change."""
+    names = [c.name for c in laws]
+    pairs = comparisons(laws)
+    perturbed = [{key[:2]: row for key, row in rows.items() if key[2:] == (str(k),)} for k in range(1, patterns + 1)]
+    largest = {metric: 0.0 for metric in METRIC_TITLES}
+    lines = ["# Rounding: how much of each result is this machine's last bits", "",
+             f"Every cell rerun {patterns} times with the reference r, r', r'' one unit in the last place off "
+             f"(the `rounding` imperfection, patterns 1..{patterns}). Largest relative change of the steady-state "
+             "Σ_j ∫abs(e_j) dt over the patterns (bounded cells; ✗: the bounded verdict changes):", "",
+             "| condition | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    flips, swaps = [], []
+    for condition in conditions:
+        cells = []
+        for name in names:
+            nominal = rows[(condition, name)]
+            others = [p[(condition, name)] for p in perturbed]
+            if any(o["bounded"] != nominal["bounded"] for o in others):
+                flips.append(f"{condition}, {name}")
+                cells.append("✗")
+                continue
+            if nominal["bounded"]:
+                for metric in largest:
+                    largest[metric] = max(largest[metric], *(_relative_change(nominal, o, metric) for o in others))
+            change = max(_relative_change(nominal, o, "e_ss") for o in others)
+            cells.append(f"{100 * change:.2g} %" if nominal["bounded"] else "not bounded")
+        lines.append(f"| {condition} | " + " | ".join(cells) + " |")
+        for rc, ct in pairs:
+            better = rows[(condition, rc)]["e_ss"] < rows[(condition, ct)]["e_ss"]
+            if any((p[(condition, rc)]["e_ss"] < p[(condition, ct)]["e_ss"]) != better for p in perturbed):
+                swaps.append(f"{condition}: {rc} against {ct}")
+    crossings = mismatch_crossings(rows, pairs)
+    moved = sorted({line for p in perturbed for line in mismatch_crossings(p, pairs)} - set(crossings))
+    lines += ["", "Largest relative change over all bounded cells: "
+              + ", ".join(f"{metric} {100 * value:.2g} %" for metric, value in largest.items()) + ".", "",
+              f"Bounded verdicts that change: {'; '.join(flips) or 'none'}.", "",
+              f"RC-against-CT comparisons (steady-state ∫abs(e)) that change: {'; '.join(swaps) or 'none'}.", "",
+              f"Mismatch crossings that change: {'; '.join(moved) or 'none'}.", ""]
+    return "\n".join(lines)
+
+
 def plot_table(rows: dict, names: list[str], conditions: list[str], out: Path) -> list[Path]:
     paths = []
     for metric, title in METRIC_TITLES.items():
@@ -322,12 +386,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
                         help="tcp://HOST:PORT of a Dask scheduler, or 'serial' (default: a LocalCluster)")
     parser.add_argument("--workers", type=int, default=None, help="LocalCluster workers (default: the cores)")
+    parser.add_argument("--rounding", type=int, default=0, metavar="N",
+                        help="rerun every cell N times with the reference rounded differently (default 0)")
     parser.add_argument("--out", type=Path, default=Path("results/robustness"), help="output folder")
 
 
 def main(args: argparse.Namespace) -> int:
     if not args.duration >= 0.1:
         raise input_error("robustness", f"--duration must be at least 0.1 s, got {args.duration:g}")
+    if args.rounding < 0:
+        raise input_error("robustness", f"--rounding must be at least 0, got {args.rounding}")
     try:
         laws = contenders()
         conditions = [c for c, _, _ in CONDITIONS]
@@ -336,6 +404,7 @@ def main(args: argparse.Namespace) -> int:
                                                              documents(args.duration, mismatch, laws)]
     except ExperimentError as error:
         raise input_error("robustness", str(error)) from None
+    work += [task for pattern in range(1, args.rounding + 1) for task in with_rounding(work, pattern)]
     rows = run_study(work, args.scheduler, args.workers, f"robustness ({len(work)} rollouts)")
     args.out.mkdir(parents=True, exist_ok=True)
     names = [c.name for c in laws]
@@ -353,5 +422,11 @@ def main(args: argparse.Namespace) -> int:
                                                                                        args.out / "figures")]
     print(text)
     print(mismatch_text)
-    print(f"wrote {args.out}/robustness.md, robustness.csv, mismatch.md and {len(figures)} figures")
+    written = "robustness.md, robustness.csv, mismatch.md"
+    if args.rounding:
+        rounding_text = rounding_markdown(rows, laws, conditions + [c for c, _, _ in mismatch], args.rounding)
+        (args.out / "rounding.md").write_text(rounding_text)
+        print(rounding_text)
+        written += ", rounding.md"
+    print(f"wrote {args.out}/{written} and {len(figures)} figures")
     return 0

@@ -543,10 +543,10 @@ def simulate(resolved: Resolved, *, engine: str = "c", generated: str | Path | N
     plant = Plant(robot, resolved.plant_options)
     if spec.imperfections.payload is not None:
         plant.add_payload(spec.imperfections.payload)
-    plant.reset(*(initial or (resolved.reference.position[0], resolved.reference.velocity[0])))
+    reference = spec.imperfections.reference(resolved.reference)
+    plant.reset(*(initial or (reference.position[0], reference.velocity[0])))
     plant.set_friction(*spec.plant.friction)
     conditions = spec.imperfections.conditions(robot, resolved.nticks, spec.sample_time, plant.timestep)
-    reference = tuple(resolved.reference)
     start, start_cpu = time.perf_counter(), time.process_time()
     drives = spec.controller.drives  # the drive-model run-time-parameter code of the model file
     folder = find_generated(resolved.controller_robot, runtime_parameters=True, folder=generated, drives=True) \
@@ -555,12 +555,12 @@ def simulate(resolved: Resolved, *, engine: str = "c", generated: str | Path | N
         controller = FirmwareController.load(folder) if drives else load_firmware(robot, spec.controller.precision,
                                                                                   generated)
         controller.init(controller_config(controller, resolved))
-        signals = run_closed_loop(plant, controller, reference, conditions)
+        signals = run_closed_loop(plant, controller, tuple(reference), conditions)
         fault = int(signals["fault"].max())
     else:
         dynamics = CompiledDynamics.load(folder) if drives else load_dynamics(robot, generated)
         signals = run_python_loop(plant, FeedbackLinearization(dynamics, resolved.parameters),
-                                  _python_controller(resolved), reference, conditions)
+                                  _python_controller(resolved), tuple(reference), conditions)
         fault = 0
     wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
     info = {"engine": engine, "cpu_time_s": cpu, "integrator": resolved.plant_options.integrator,
@@ -568,11 +568,11 @@ def simulate(resolved: Resolved, *, engine: str = "c", generated: str | Path | N
             "controller_samples": resolved.nticks, "samples_at_joint_limits": samples_at_limits(robot, signals["q"]),
             "limits": limit_samples(robot, signals["q"], signals["qd"], signals["tau_applied"]), "fault": fault}
     t = np.arange(resolved.nticks) * spec.sample_time
-    return Rollout(t, resolved.reference.position, signals["q"], signals["qd"], signals["nu"], signals["tau"],
+    return Rollout(t, reference.position, signals["q"], signals["qd"], signals["nu"], signals["tau"],
                    spec.sample_time, wall, spec, info, signals["q_measured"], signals["qd_measured"],
                    signals["tau_applied"], resolved.steady_from,
                    np.array([link.effort if link.effort is not None else np.nan for link in robot.links]),
-                   resolved.reference.acceleration)
+                   reference.acceleration)
 
 
 def _python_controller(resolved: Resolved) -> JointSwitch:

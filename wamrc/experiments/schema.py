@@ -56,6 +56,7 @@
     actuator_delay = 0          # samples
     jitter = 0.0                # max offset of the sampling instant [s]
     missed_steps = 0.0          # probability per sample
+    rounding = 0                # k >= 1: r, r', r'' each one unit in the last place off, pattern k (another machine's bits)
     seed = 0                    # of the random sequences
     # [imperfections.payload]   # mass [kg], com = [x, y, z] [m] and inertia = [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]
     # mass = 1.0                # [kg m^2] about the COM, in the last link's DH frame
@@ -414,6 +415,7 @@ def _imperfections(table: _Table) -> Imperfections:
         actuator_delay=table.integer("actuator_delay", 0),
         jitter=table.number("jitter", 0.0, minimum=0.0),
         missed_steps=table.number("missed_steps", 0.0, minimum=0.0, maximum=0.5),
+        rounding=table.integer("rounding", 0, minimum=0),
         seed=table.integer("seed", 0),
     )
 
