@@ -555,12 +555,12 @@ def simulate(resolved: Resolved, *, engine: str = "c", generated: str | Path | N
         controller = FirmwareController.load(folder) if drives else load_firmware(robot, spec.controller.precision,
                                                                                   generated)
         controller.init(controller_config(controller, resolved))
-        signals = run_closed_loop(plant, controller, tuple(reference), conditions)
+        signals = run_closed_loop(plant, controller, reference, conditions)
         fault = int(signals["fault"].max())
     else:
         dynamics = CompiledDynamics.load(folder) if drives else load_dynamics(robot, generated)
         signals = run_python_loop(plant, FeedbackLinearization(dynamics, resolved.parameters),
-                                  _python_controller(resolved), tuple(reference), conditions)
+                                  _python_controller(resolved), reference, conditions)
         fault = 0
     wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
     info = {"engine": engine, "cpu_time_s": cpu, "integrator": resolved.plant_options.integrator,

@@ -9,6 +9,7 @@ in the controller's feedback linearisation (wamrc.control.linearization).
 from __future__ import annotations
 
 import ctypes
+from functools import cache
 from pathlib import Path
 
 import mujoco
@@ -24,6 +25,7 @@ FRICTION_SOURCE = Path(__file__).with_name("friction_passive.c")
 STEP_SOURCE = Path(__file__).with_name("plant_step.c")
 
 
+@cache
 def plant_step_function() -> ctypes._CFuncPtr:
     """plant_step.c's wamrc_plant_step(m, d, nstep, mj_step, &mjcb_time)."""
     function = load_library(STEP_SOURCE).wamrc_plant_step
