@@ -14,44 +14,90 @@
  * Memory: no allocation, no global or static state, reentrant. The caller owns the controller
  * (panda_controller, fixed size) and its delay line: PANDA_CONTROLLER_DELAY_LINE_LENGTH(D) doubles,
  * D = panda_controller_delay_samples(sample_time, rc_delay). Concurrent calls on different
- * controllers are safe; one controller must not be stepped from two threads at once.
+ * controllers are safe; one controller must not be used from two threads at once.
+ *
+ * SAFE BY DEFAULT. panda_controller_default_config fills every limit from the robot file or from
+ * a rule on it (table below); a limit the file cannot give is NaN, NOT CONFIGURED, and init refuses
+ * it (PANDA_CONTROLLER_E*) until the integrator sets it or passes PANDA_UNLIMITED (INFINITY), the
+ * explicit "no limit". Defaults per joint (panda.toml; effort, range and velocity are the
+ * file's, tracking_max = 0.05 x range, reference_margin = 0.02 x range, transfer rate =
+ * effort Ts / transfer_time at Ts = 1 ms, NaN: not configured):
+ *     joint  position_min  position_max  velocity_max  effort  tracking_max  reference_margin  rate
+ *                [rad]         [rad]        [rad/s]     [N m]      [rad]          [rad]       [N m/sample]
+ *     1           -2.8973        2.8973           NaN      87       0.28973          0.115892  1.74
+ *     2           -1.7628        1.7628           NaN      87       0.17628          0.070512  1.74
+ *     3           -2.8973        2.8973           NaN      87       0.28973          0.115892  1.74
+ *     4           -3.0718       -0.0698           NaN      87        0.1501           0.06004  1.74
+ *     5           -2.8973        2.8973           NaN      12       0.28973          0.115892  0.24
+ *     6           -0.0175        3.7525           NaN      12        0.1885            0.0754  0.24
+ *     7           -2.8973        2.8973           NaN      12       0.28973          0.115892  0.24
+ * and for every joint: CT KP = 64, KD = 16 (the thesis' 0.5 s settling time, section 5.2);
+ * RC (KP, KD, Krc) = (-8.90e3, -3.03e2, 2.38e3) (section 5.2, errata sign: u = -KP e - KD e' +
+ * Krc y_rc), wc = 20 pi rad/s, L = 0.984 s (D = 984), Ts = 1 ms, every joint CT, anti_windup = 1;
+ * HOLD KP = 900, KD = 60 (critically damped at 30 rad/s: gen.emit.controller.HOLD_NATURAL_FREQUENCY);
+ * safe_damping = 10 1/s; transfer_time = 0.05 s; jitter_max = 0.25; skip_max = 4; repeat_max = 2;
+ * reaction: BRAKE for NONFINITE_SENSOR (always), HOLD for every other fault. With every limit PANDA_UNLIMITED the loop is exactly the thesis' law.
+ *
+ * TIME. panda_controller_step takes the sample's timestamp [ns] on a monotonic clock (when the
+ * sensors were read; an I/O stage that counts ticks passes tick x panda_controller_period(c)).
+ * With P = Ts in ns and dt = time - the last advancing sample's time, n = round(dt / P):
+ *     n = 1, |dt - P| <= jitter_max P   ON_TIME   advances one sample
+ *     n = 1, beyond                     LATE / EARLY (warning), advances one sample
+ *     n = 0 (dt < P / 2)                REPEATED (dt = 0) / EARLY (warning): the state does NOT
+ *                                       advance, so the same inputs give the same torque
+ *     n > 1                             SKIPPED (warning): the n - 1 missing samples are filled
+ *                                       (below), then this one runs
+ *     dt < 0                            BACKWARDS
+ * A TIMING fault latches on BACKWARDS, on n - 1 > skip_max, and on more than repeat_max
+ * consecutive samples that do not advance. status.timing / status.elapsed say what this sample was,
+ * status.timing_counts count each code since init. A FILLED sample advances the RC memory as a
+ * sample with zero error would (the ring buffer stores x_rc, the filter steps): the memory stays
+ * aligned with the period. panda_controller_watchdog(c, now, k) says whether the loop has not run
+ * for more than k periods.
+ *
+ * STATE MACHINE (status.state):
+ *     RUN --(a fault is detected: step 1)--> FAULT (that sample: the fault, its joint and value
+ *     latch, the reaction config.reaction[fault] is chosen, q_hold = q) --> SAFE (the reaction
+ *     runs every sample) --(panda_controller_reset)--> RUN (RC memory cleared)
+ * Reactions (status.reaction):
+ *     HOLD   computed torque around the position at the fault: nu = hold_kp (q_hold - q) - hold_kd qd, tau = M^ nu + V^ + G^
+ *     DAMP   gravity compensation plus damping: tau = M^ (-safe_damping qd) + G^
+ *     BRAKE  zero torque and status.brake = 1
+ * HOLD and DAMP need q and qd: a non-finite q or qd, or a non-finite reaction torque, turns any
+ * reaction into BRAKE until reset (non-finite sensor data always requests the brake). The integrator
+ * wires status.brake (or panda_controller_brake(c)) to the brakes or the drives' enable line.
  *
  * Every sample, panda_controller_step:
- *  1. Supervisor (latched until panda_controller_reset): a non-finite q, qd, r, r' or r''; q_i outside
- *     [position_min_i, position_max_i]; |qd_i| > velocity_max_i; |r_i - q_i| > tracking_max_i; or a
- *     non-finite computed torque latch a fault (PANDA_FAULT_*) and switch to the SAFE LAW
- *         tau = M^(q) (-safe_damping qd) + G^(q)   (gravity compensation plus joint damping;
- *                                                   tau = 0 while q is not finite, and a
- *                                                   non-finite qd_i counts as 0)
- *     which is dissipative: d/dt (kinetic energy) = -safe_damping qd' M qd <= 0 on the model.
+ *  1. Supervisor (RUN only; first match): a non-finite q or qd (NONFINITE_SENSOR); a timing fault
+ *     (TIMING); q_i outside [position_min_i, position_max_i] (POSITION); |qd_i| > velocity_max_i
+ *     (VELOCITY); a non-finite r, r' or r'', r_i outside [position_min_i + reference_margin_i,
+ *     position_max_i - reference_margin_i] or |r'_i| > velocity_max_i (REFERENCE); |r_i - q_i| >
+ *     tracking_max_i (TRACKING); then, after the law, a non-finite torque (NONFINITE_TORQUE).
  *  2. The control law of each joint's mode (PANDA_CT or PANDA_RC), then the linearisation.
  *  3. TORQUE SATURATION at effort_i, preserving the decoupling: if some |tau_i| > effort_i
- *     (status.saturated[i] = 1), tau = b + s (tau - b) with b = V^(q, qd) + G^(q) and the largest
- *     s in [0, 1] that brings every joint within its effort, i.e. every joint's acceleration
- *     nu_i is scaled by the same s (status.torque_scale; clipping one joint alone would break
- *     the linearisation and throw the other joints off their references); a joint whose b_i
- *     alone exceeds effort_i is then clipped. The safe law is saturated the same way (b = G^).
- *  4. RC ANTI-WINDUP (anti_windup = 1): while the torque is scaled (s < 1), no joint's
- *     repetitive memory learns the error: the ring buffer stores x_rc,i instead of
- *     y_rc,i = x_rc,i + e_i, so the memory recirculates (through the filter) what it held one
- *     period earlier. A joint under CT never learns (its RC memory is idle, held the same way),
- *     so it switches to RC without a wound-up memory.
- *  5. BUMPLESS SWITCHING: panda_controller_set_mode changes a joint's law at the next sample
- *     without a step of nu: a transfer offset b_i = nu_old,i - nu_new,i is added to the new law
- *     and decays as b_i <- b_i - (Ts / transfer_time) b_i (transfer_time = 0: abrupt switch).
- *     Both laws are evaluated on every joint every sample (as wamrc.control.repetitive.JointSwitch
- *     does), so the offset is known at the switch.
- * Defaults (panda_controller_default_config): the thesis' Ts = 1 ms, CT KP = 64, KD = 16, RC
- * (KP, KD, Krc) = (-8.90e3, -3.03e2, 2.38e3) (errata sign: u = -KP e - KD e' + Krc y_rc),
- * wc = 20 pi rad/s, L = 0.984 s (D = 984), every joint CT; effort and position limits from the
- * robot file (panda_dynamics.h's robot; INFINITY where the file has none), no velocity or tracking
- * bound unless the file has one, safe_damping = 10 1/s, transfer_time = 0.05 s.
- * INFINITY (math.h) switches a limit off; with every limit off the loop is exactly the thesis' law.
+ *     (status.saturated[i] = +1 or -1), tau = b + s (tau - b) with b = V^(q, qd) + G^(q) and the
+ *     largest s in [0, 1] that brings every joint within its effort, i.e. every joint's
+ *     acceleration nu_i is scaled by the same s (status.torque_scale; clipping one joint alone would
+ *     break the linearisation and throw the other joints off their references); a joint whose b_i
+ *     alone exceeds effort_i is then clipped. The reactions are saturated the same way (b = V^ + G^
+ *     for HOLD, G^ for DAMP).
+ *  4. BUMPLESS TRANSFER: panda_controller_set_mode changes a joint's law at the next advancing
+ *     sample; from then on, until the new law's torque is within one bound of the last one, the
+ *     joint's torque moves by at most rate_i = effort_i Ts / transfer_time per sample
+ *     (status.rate_limited[i]): no sample after a switch changes tau_i by more than rate_i,
+ *     whatever the error at the switch (transfer_time = 0, or an unlimited effort: abrupt).
+ *  5. RC ANTI-WINDUP (anti_windup = 1): while the torque is scaled (s < 1), no joint's repetitive
+ *     memory learns the error, nor does a joint whose torque the transfer limits: the ring buffer
+ *     stores x_rc,i instead of y_rc,i = x_rc,i + e_i, so the memory recirculates (through the
+ *     filter) what it held one period earlier. A joint under CT never learns (its RC memory is idle,
+ *     held the same way), so it switches to RC without a wound-up memory.
  */
 #ifndef PANDA_CONTROLLER_H
 #define PANDA_CONTROLLER_H
 
+#include <math.h>
 #include <stddef.h>
+#include <stdint.h>
 
 #include "panda_dynamics.h"
 
@@ -63,6 +109,8 @@ extern "C" {
 #define PANDA_CONTROLLER_DELAY_LINE_LENGTH(D) ((size_t)(D) * (size_t)PANDA_NDOF)
 /* D of the default configuration (round(0.984 s / 1 ms)). */
 #define PANDA_CONTROLLER_DEFAULT_DELAY_SAMPLES 984
+/* The explicit "no limit" of a limit field (position_min: -PANDA_UNLIMITED). */
+#define PANDA_UNLIMITED INFINITY
 
 /* Joint modes. */
 #define PANDA_CT 0
@@ -72,7 +120,7 @@ extern "C" {
 enum {
     PANDA_CONTROLLER_OK = 0, /* success */
     PANDA_CONTROLLER_ENULL, /* controller, config or delay_line is NULL (or the controller was never initialised) */
-    PANDA_CONTROLLER_ESAMPLE_TIME, /* sample_time must be finite and positive */
+    PANDA_CONTROLLER_ESAMPLE_TIME, /* sample_time must be finite, positive and at most 1e6 s */
     PANDA_CONTROLLER_ECT_GAIN, /* ct_kp and ct_kd must be finite and positive (eq. 124) */
     PANDA_CONTROLLER_ERC_GAIN, /* rc_kp, rc_kd and rc_krc must be finite */
     PANDA_CONTROLLER_ECUTOFF, /* rc_cutoff must be finite and positive */
@@ -80,12 +128,16 @@ enum {
     PANDA_CONTROLLER_EDELAY_LINE, /* delay_line_length is below PANDA_CONTROLLER_DELAY_LINE_LENGTH(D) */
     PANDA_CONTROLLER_EMODE, /* mode must be PANDA_CT (0) or PANDA_RC (1) */
     PANDA_CONTROLLER_EANTI_WINDUP, /* anti_windup must be 0 or 1 */
-    PANDA_CONTROLLER_EEFFORT, /* effort must be positive (INFINITY: no saturation) */
-    PANDA_CONTROLLER_EPOSITION, /* position_min must be below position_max (neither NaN) */
-    PANDA_CONTROLLER_EVELOCITY, /* velocity_max must be positive (INFINITY: unchecked) */
-    PANDA_CONTROLLER_ETRACKING, /* tracking_max must be positive (INFINITY: unchecked) */
+    PANDA_CONTROLLER_EEFFORT, /* effort must be positive; NaN means not configured: set it, or PANDA_UNLIMITED for no saturation */
+    PANDA_CONTROLLER_EPOSITION, /* position_min must be below position_max; NaN means not configured: set them, or -/+PANDA_UNLIMITED */
+    PANDA_CONTROLLER_EVELOCITY, /* velocity_max must be positive; NaN means not configured (the robot file has no velocity): set it, or PANDA_UNLIMITED */
+    PANDA_CONTROLLER_ETRACKING, /* tracking_max must be positive; NaN means not configured (no joint range to derive it from): set it, or PANDA_UNLIMITED */
+    PANDA_CONTROLLER_EREFERENCE_MARGIN, /* reference_margin must be finite, >= 0 and below half the joint range; NaN means not configured */
+    PANDA_CONTROLLER_EREACTION, /* reaction[fault] must be PANDA_REACTION_HOLD, _DAMP or _BRAKE (NONE for FAULT_NONE; NONFINITE_SENSOR always BRAKE) */
+    PANDA_CONTROLLER_EHOLD_GAIN, /* hold_kp and hold_kd must be finite and positive */
     PANDA_CONTROLLER_ESAFE_DAMPING, /* safe_damping must be finite and non-negative */
     PANDA_CONTROLLER_ETRANSFER_TIME, /* transfer_time must be 0 or finite and at least sample_time */
+    PANDA_CONTROLLER_ETIMING, /* jitter_max must be in [0, 0.5), skip_max and repeat_max >= 0 */
     PANDA_CONTROLLER_EPARAMETERS, /* the run-time parameters p must be finite */
     PANDA_CONTROLLER_EJOINT /* joint must be in 0 .. NDOF - 1 */
 };
@@ -93,16 +145,46 @@ enum {
 /* Faults latched by the supervisor (panda_controller_fault_string names them). */
 enum {
     PANDA_FAULT_NONE = 0, /* no fault: the control law runs */
-    PANDA_FAULT_NONFINITE_INPUT, /* a measurement or reference is not finite */
+    PANDA_FAULT_NONFINITE_SENSOR, /* a measured q or qd is not finite */
     PANDA_FAULT_POSITION, /* a joint position is outside [position_min, position_max] */
     PANDA_FAULT_VELOCITY, /* a joint speed exceeds velocity_max */
     PANDA_FAULT_TRACKING, /* a tracking error |r - q| exceeds tracking_max */
-    PANDA_FAULT_NONFINITE_TORQUE /* the control law computed a non-finite torque */
+    PANDA_FAULT_REFERENCE, /* a reference is not finite, r is outside the range less reference_margin, or |r'| > velocity_max */
+    PANDA_FAULT_TIMING, /* the clock went back, a gap skipped more than skip_max samples, or more than repeat_max did not advance */
+    PANDA_FAULT_NONFINITE_TORQUE, /* the control law computed a non-finite torque */
+    PANDA_FAULT_COUNT
+};
+
+/* Reactions to a fault (config.reaction[fault], status.reaction). */
+enum {
+    PANDA_REACTION_NONE = 0, /* the control law runs */
+    PANDA_REACTION_HOLD, /* computed torque around the position at the fault: nu = hold_kp (q_hold - q) - hold_kd qd, tau = M^ nu + V^ + G^ */
+    PANDA_REACTION_DAMP, /* gravity compensation plus damping: tau = M^ (-safe_damping qd) + G^ */
+    PANDA_REACTION_BRAKE /* zero torque and status.brake = 1 */
+};
+
+/* States (status.state). */
+enum {
+    PANDA_STATE_RUN = 0, /* the control law runs */
+    PANDA_STATE_FAULT, /* the sample at which a fault latched (its reaction already acts) */
+    PANDA_STATE_SAFE /* the reaction runs, until _controller_reset */
+};
+
+/* What a sample's timestamp was (status.timing; see TIME above). */
+enum {
+    PANDA_TIMING_ON_TIME = 0, /* one period (within jitter_max Ts) after the last advancing sample */
+    PANDA_TIMING_FIRST, /* the first sample after init */
+    PANDA_TIMING_LATE, /* one period late by more than jitter_max Ts (warning; advances one sample) */
+    PANDA_TIMING_EARLY, /* early by more than jitter_max Ts (warning; within half a period of the last: does not advance) */
+    PANDA_TIMING_REPEATED, /* the same timestamp again (warning; does not advance) */
+    PANDA_TIMING_SKIPPED, /* n > 1 periods after the last (warning; n - 1 samples filled, beyond skip_max a TIMING fault) */
+    PANDA_TIMING_BACKWARDS, /* before the last advancing sample (a TIMING fault) */
+    PANDA_TIMING_COUNT
 };
 
 /* Every per-joint array holds PANDA_NDOF values, joint 1 first. Units: s, rad (or m), N m (or N). */
 typedef struct {
-    double sample_time; /* Ts [s]: step is called every Ts; > 0 */
+    double sample_time; /* Ts [s]: step is called every Ts; > 0, at most 1e6 */
     double ct_kp[PANDA_NDOF]; /* CT KP [1/s^2] (eq. 128); > 0 */
     double ct_kd[PANDA_NDOF]; /* CT KD [1/s]; > 0 */
     double rc_kp[PANDA_NDOF]; /* RC KP of eq. 140 (u = -KP e - KD e' + Krc y_rc); finite */
@@ -110,39 +192,74 @@ typedef struct {
     double rc_krc[PANDA_NDOF]; /* RC Krc; finite */
     double rc_cutoff; /* wc [rad/s] of the RC low-pass filter (eq. 137); > 0 */
     double rc_delay; /* L [s] (eq. 139): D = round(L / Ts) >= 1 (half up) */
-    int mode[PANDA_NDOF]; /* CT or RC per joint (the _CT / _RC macros) */
+    int mode[PANDA_NDOF]; /* CT or RC per joint (the PANDA_CT / PANDA_RC macros) */
     int anti_windup; /* 1: RC anti-windup rule on; 0: off */
-    double effort[PANDA_NDOF]; /* torque saturation [N m]; > 0, INFINITY: none */
-    double position_min[PANDA_NDOF]; /* supervisor: lowest allowed q [rad]; -INFINITY: unchecked */
-    double position_max[PANDA_NDOF]; /* supervisor: highest allowed q, > position_min; INFINITY: unchecked */
-    double velocity_max[PANDA_NDOF]; /* supervisor: largest allowed |qd| [rad/s]; > 0, INFINITY: unchecked */
-    double tracking_max[PANDA_NDOF]; /* supervisor: largest allowed |r - q| [rad]; > 0, INFINITY: unchecked */
-    double safe_damping; /* safe-law damping [1/s]; finite, >= 0 */
-    double transfer_time; /* bumpless-transfer decay time [s]; 0 (abrupt) or >= Ts */
+    double effort[PANDA_NDOF]; /* torque saturation [N m]; > 0, PANDA_UNLIMITED: none */
+    double position_min[PANDA_NDOF]; /* lowest allowed q [rad]; -PANDA_UNLIMITED: unchecked */
+    double position_max[PANDA_NDOF]; /* highest allowed q, > position_min; PANDA_UNLIMITED: unchecked */
+    double velocity_max[PANDA_NDOF]; /* largest allowed |qd| and |r'| [rad/s]; > 0, PANDA_UNLIMITED: unchecked */
+    double tracking_max[PANDA_NDOF]; /* largest allowed |r - q| [rad]; > 0, PANDA_UNLIMITED: unchecked */
+    double reference_margin[PANDA_NDOF]; /* r must lie in [position_min + margin, position_max - margin] [rad]; >= 0, finite, below half the range */
+    int reaction[PANDA_FAULT_COUNT]; /* the reaction (PANDA_REACTION_*) to each fault, by fault code */
+    double hold_kp[PANDA_NDOF]; /* HOLD reaction's KP [1/s^2]; > 0 */
+    double hold_kd[PANDA_NDOF]; /* HOLD reaction's KD [1/s]; > 0 */
+    double safe_damping; /* DAMP reaction's damping [1/s]; finite, >= 0 */
+    double transfer_time; /* set_mode's torque ramp [s]: rate bound effort Ts / transfer_time; 0 (abrupt) or >= Ts */
+    double jitter_max; /* late / early beyond this fraction of Ts; in [0, 0.5) */
+    int skip_max; /* most samples one gap may skip before a TIMING fault; >= 0 */
+    int repeat_max; /* most consecutive repeated or early samples before a TIMING fault; >= 0 */
 } panda_controller_config;
 
 /* What one step did. */
 typedef struct {
-    double nu[PANDA_NDOF]; /* the law's nu [rad/s^2] (under a fault: the safe law's -safe_damping qd) */
-    int saturated[PANDA_NDOF]; /* 1 where the law's tau_i exceeded effort_i */
+    double nu[PANDA_NDOF]; /* the applied law's nu [rad/s^2] (the reaction's under a fault; 0 braking) */
+    int saturated[PANDA_NDOF]; /* +1 / -1 where the torque exceeded +effort_i / -effort_i, else 0 */
+    int rate_limited[PANDA_NDOF]; /* 1 where the transfer's rate bound set tau_i */
     double torque_scale; /* s of the saturation (1: none; see the header) */
+    int state; /* _STATE_RUN, _STATE_FAULT (the sample a fault latched) or _STATE_SAFE */
     int fault; /* the latched fault (the _FAULT_ codes; 0: none) */
     int fault_joint; /* its 0-based joint, -1 if none or not per joint */
+    double fault_value; /* the value that tripped it (q_i, qd_i, r_i - q_i, r_i or r'_i; samples for TIMING) */
+    int reaction; /* the reaction running (PANDA_REACTION_*; NONE while the law runs) */
+    int brake; /* 1: engage the brakes / drop the drives' enable (BRAKE reaction) */
+    int timing; /* this sample's timing code (_TIMING_*) */
+    int elapsed; /* samples the clock advanced (0: repeated or early, 1: on time, n: n - 1 skipped) */
+    int64_t timing_counts[PANDA_TIMING_COUNT]; /* samples of each timing code since init */
 } panda_controller_status;
 
 /* The controller's state: treat as opaque (read it only through the functions below). */
 typedef struct {
     panda_controller_config config; /* the validated configuration (mode[] follows set_mode) */
-    double filter_gain;                 /* Ts wc */
-    double transfer_rate;               /* Ts / transfer_time, or 0 */
-    double *delay_line;                 /* D x NDOF, caller-owned: y_rc of the last D samples */
-    int delay_samples;                  /* D */
-    int delay_index;                    /* ring-buffer position */
-    double x_rc[PANDA_NDOF];              /* RC filter state (eq. 138) */
-    double transfer[PANDA_NDOF];          /* bumpless-transfer offsets b_i */
-    int pending_mode[PANDA_NDOF];         /* mode requested by set_mode, applied at the next step */
-    int fault;                          /* latched PANDA_FAULT_* */
-    int fault_joint;                    /* 0-based joint of the fault, -1 if none or not per joint */
+    double *delay_line; /* D x NDOF, caller-owned: y_rc of the last D samples */
+    double filter_gain; /* Ts wc */
+    double rate[PANDA_NDOF]; /* the transfer's bound [N m per sample], effort Ts / transfer_time */
+    double low[PANDA_NDOF]; /* the supervisor's bounds, an unlimited one as the largest finite value: q >= low */
+    double high[PANDA_NDOF]; /* q <= high */
+    double reference_low[PANDA_NDOF]; /* r >= reference_low */
+    double reference_high[PANDA_NDOF]; /* r <= reference_high */
+    double speed[PANDA_NDOF]; /* |qd|, |r'| <= speed */
+    double tracking[PANDA_NDOF]; /* |r - q| <= tracking */
+    double torque[PANDA_NDOF]; /* |tau| <= torque, the saturation */
+    double x_rc[PANDA_NDOF]; /* RC filter state (eq. 138) */
+    double last_tau[PANDA_NDOF]; /* the torque of the last advancing sample */
+    double hold[PANDA_NDOF]; /* the position held by the HOLD reaction */
+    int64_t period; /* Ts [ns] */
+    int64_t tolerance; /* jitter_max Ts [ns] */
+    int64_t last_time; /* timestamp of the last advancing sample [ns] */
+    int64_t timing_counts[PANDA_TIMING_COUNT]; /* samples of each timing code since init */
+    int delay_samples; /* D */
+    int delay_index; /* ring-buffer position */
+    int pending_mode[PANDA_NDOF]; /* mode requested by set_mode, applied at the next advancing sample */
+    int switching; /* 1: some pending_mode differs from config.mode */
+    int transfer[PANDA_NDOF]; /* 1 while joint i's torque ramps after a switch */
+    int transferring; /* number of joints in transfer */
+    int started; /* 1 once a sample was accepted */
+    int repeats; /* consecutive samples that did not advance the clock */
+    int state; /* _STATE_RUN or _STATE_SAFE */
+    int fault; /* latched _FAULT_* */
+    int fault_joint; /* 0-based joint of the fault, -1 if none or not per joint */
+    double fault_value; /* the value that tripped the fault */
+    int reaction; /* the running PANDA_REACTION_* */
 } panda_controller;
 
 /* Fill *config with the defaults above. */
@@ -157,25 +274,40 @@ int panda_controller_delay_samples(double sample_time, double delay);
 int panda_controller_init(panda_controller *controller, const panda_controller_config *config,
                            double *delay_line, size_t delay_line_length);
 
-/* One sample: measured q, qd, reference r, r', r'' (PANDA_NDOF each) in; tau (PANDA_NDOF) out, and *status
- * if status is not NULL. Returns the latched fault (PANDA_FAULT_NONE = 0 while the control law runs), or -1
- * (nothing written) if controller or an array is NULL. The arrays must not overlap tau. */
-int panda_controller_step(panda_controller *controller, const double *q, const double *qd,
+/* One sample taken at `time` [ns, monotonic]: measured q, qd, reference r, r', r'' (PANDA_NDOF each) in;
+ * tau (PANDA_NDOF) out, and *status if status is not NULL. Returns the latched fault (PANDA_FAULT_NONE = 0
+ * while the control law runs), or -1 (nothing written) if controller or an array is NULL. The arrays
+ * must not overlap tau. Send tau whatever the return value: under a fault it is the reaction's. */
+int panda_controller_step(panda_controller *controller, int64_t time, const double *q, const double *qd,
                            const double *r, const double *rd, const double *rdd, double *tau,
                            panda_controller_status *status);
 
-/* Switch joint (0-based) to mode PANDA_CT or PANDA_RC from the next step on, bumplessly (see above). */
+/* Switch joint (0-based) to mode PANDA_CT or PANDA_RC from the next advancing step on, bumplessly (see above). */
 int panda_controller_set_mode(panda_controller *controller, int joint, int mode);
 
-/* Back to rest: RC memory and transfer offsets zeroed, fault cleared; the configuration is kept and
- * a mode requested by set_mode takes effect at once. */
+/* Back to RUN: fault, reaction and brake request cleared, RC memory and transfers zeroed, a mode
+ * requested by set_mode applied; the configuration and the clock are kept. */
 void panda_controller_reset(panda_controller *controller);
+
+/* 1 if the last advancing sample is more than `periods` periods before `now` [ns] (the loop has not
+ * run: stop the drives), 0 if not or before the first step, -1 if controller is NULL. Reads the
+ * controller: from another thread, copy it under your own lock first. */
+int panda_controller_watchdog(const panda_controller *controller, int64_t now, int periods);
+
+/* 1 while the controller requests the brake (the BRAKE reaction), 0 otherwise or if NULL. */
+int panda_controller_brake(const panda_controller *controller);
+
+/* The sample period Ts in ns (the timestamps' unit), 0 if controller is NULL. */
+int64_t panda_controller_period(const panda_controller *controller);
 
 /* A one-line description of a return code of init / set_mode ("unknown code" otherwise). */
 const char *panda_controller_strerror(int code);
 
 /* A one-line description of a PANDA_FAULT_* code ("unknown fault" otherwise). */
 const char *panda_controller_fault_string(int fault);
+
+/* A one-line description of a PANDA_TIMING_* code ("unknown timing" otherwise). */
+const char *panda_controller_timing_string(int timing);
 
 #ifdef __cplusplus
 }

@@ -4,10 +4,13 @@
  */
 #include "ur5_controller.h"
 
+#include <float.h>
 #include <limits.h>
-#include <math.h>
+#include <string.h>
 
 #define N UR5_NDOF
+#define LARGEST DBL_MAX /* an unlimited bound of the fast checks: every finite value passes it */
+#define MAX(a, b) ((a) > (b) ? (a) : (b)) /* one maxsd on x86-64 (no NaN handling: the callers check finiteness) */
 
 static int all_finite(const double *x, int count)
 {
@@ -25,7 +28,19 @@ void ur5_controller_default_config(ur5_controller_config *config)
     static const double effort[N] = { 150.0, 150.0, 150.0, 28.0, 28.0, 28.0 };
     static const double position_min[N] = { -6.28318530718, -6.28318530718, -3.14159265359, -6.28318530718, -6.28318530718, -6.28318530718 };
     static const double position_max[N] = { 6.28318530718, 6.28318530718, 3.14159265359, 6.28318530718, 6.28318530718, 6.28318530718 };
-    static const double velocity_max[N] = { INFINITY, INFINITY, INFINITY, INFINITY, INFINITY, INFINITY };
+    static const double velocity_max[N] = { NAN, NAN, NAN, NAN, NAN, NAN };
+    static const double tracking_max[N] = { 0.628318530718, 0.628318530718, 0.314159265359, 0.628318530718, 0.628318530718, 0.628318530718 };
+    static const double reference_margin[N] = { 0.2513274122872, 0.2513274122872, 0.1256637061436, 0.2513274122872, 0.2513274122872, 0.2513274122872 };
+    static const int reaction[UR5_FAULT_COUNT] = {
+        UR5_REACTION_NONE,
+        UR5_REACTION_BRAKE,
+        UR5_REACTION_HOLD,
+        UR5_REACTION_HOLD,
+        UR5_REACTION_HOLD,
+        UR5_REACTION_HOLD,
+        UR5_REACTION_HOLD,
+        UR5_REACTION_HOLD
+    };
     int i;
     if (config == NULL) {
         return;
@@ -36,18 +51,27 @@ void ur5_controller_default_config(ur5_controller_config *config)
     config->anti_windup = 1;
     config->safe_damping = 10.0;
     config->transfer_time = 0.05;
+    config->jitter_max = 0.25;
+    config->skip_max = 4;
+    config->repeat_max = 2;
     for (i = 0; i < N; i++) {
         config->ct_kp[i] = 64.0;
         config->ct_kd[i] = 16.0;
         config->rc_kp[i] = -8900.0;
         config->rc_kd[i] = -303.0;
         config->rc_krc[i] = 2380.0;
+        config->hold_kp[i] = 900.0;
+        config->hold_kd[i] = 60.0;
         config->mode[i] = UR5_CT;
         config->effort[i] = effort[i];
         config->position_min[i] = position_min[i];
         config->position_max[i] = position_max[i];
         config->velocity_max[i] = velocity_max[i];
-        config->tracking_max[i] = INFINITY;
+        config->tracking_max[i] = tracking_max[i];
+        config->reference_margin[i] = reference_margin[i];
+    }
+    for (i = 0; i < UR5_FAULT_COUNT; i++) {
+        config->reaction[i] = reaction[i];
     }
 }
 
@@ -64,10 +88,24 @@ int ur5_controller_delay_samples(double sample_time, double delay)
     return (int)ratio;
 }
 
+static int check_reactions(const int *reaction)
+{
+    int f;
+    if (reaction[UR5_FAULT_NONE] != UR5_REACTION_NONE || reaction[UR5_FAULT_NONFINITE_SENSOR] != UR5_REACTION_BRAKE) {
+        return UR5_CONTROLLER_EREACTION;
+    }
+    for (f = 1; f < UR5_FAULT_COUNT; f++) {
+        if (reaction[f] != UR5_REACTION_HOLD && reaction[f] != UR5_REACTION_DAMP && reaction[f] != UR5_REACTION_BRAKE) {
+            return UR5_CONTROLLER_EREACTION;
+        }
+    }
+    return UR5_CONTROLLER_OK;
+}
+
 static int check_config(const ur5_controller_config *c)
 {
     int i;
-    if (!isfinite(c->sample_time) || !(c->sample_time > 0.0)) {
+    if (!isfinite(c->sample_time) || !(c->sample_time * 1e9 >= 0.5) || !(c->sample_time <= 1e6)) {
         return UR5_CONTROLLER_ESAMPLE_TIME;
     }
     for (i = 0; i < N; i++) {
@@ -93,6 +131,7 @@ static int check_config(const ur5_controller_config *c)
         return UR5_CONTROLLER_EANTI_WINDUP;
     }
     for (i = 0; i < N; i++) {
+        const double span = c->position_max[i] - c->position_min[i];
         if (!(c->effort[i] > 0.0)) {
             return UR5_CONTROLLER_EEFFORT;
         }
@@ -105,6 +144,18 @@ static int check_config(const ur5_controller_config *c)
         if (!(c->tracking_max[i] > 0.0)) {
             return UR5_CONTROLLER_ETRACKING;
         }
+        if (!isfinite(c->reference_margin[i]) || !(c->reference_margin[i] >= 0.0)
+            || !(2.0 * c->reference_margin[i] < span)) {
+            return UR5_CONTROLLER_EREFERENCE_MARGIN;
+        }
+    }
+    if (check_reactions(c->reaction) != UR5_CONTROLLER_OK) {
+        return UR5_CONTROLLER_EREACTION;
+    }
+    for (i = 0; i < N; i++) {
+        if (!isfinite(c->hold_kp[i]) || !isfinite(c->hold_kd[i]) || !(c->hold_kp[i] > 0.0) || !(c->hold_kd[i] > 0.0)) {
+            return UR5_CONTROLLER_EHOLD_GAIN;
+        }
     }
     if (!isfinite(c->safe_damping) || !(c->safe_damping >= 0.0)) {
         return UR5_CONTROLLER_ESAFE_DAMPING;
@@ -112,7 +163,16 @@ static int check_config(const ur5_controller_config *c)
     if (!isfinite(c->transfer_time) || !(c->transfer_time == 0.0 || c->transfer_time >= c->sample_time)) {
         return UR5_CONTROLLER_ETRANSFER_TIME;
     }
+    if (!(c->jitter_max >= 0.0 && c->jitter_max < 0.5) || c->skip_max < 0 || c->repeat_max < 0) {
+        return UR5_CONTROLLER_ETIMING;
+    }
     return UR5_CONTROLLER_OK;
+}
+
+/* x, or +-LARGEST for an unlimited (infinite) x */
+static double finite_bound(double x)
+{
+    return isinf(x) ? (x > 0.0 ? LARGEST : -LARGEST) : x;
 }
 
 int ur5_controller_init(ur5_controller *controller, const ur5_controller_config *config,
@@ -133,12 +193,27 @@ int ur5_controller_init(ur5_controller *controller, const ur5_controller_config 
     }
     controller->config = *config;
     controller->filter_gain = config->sample_time * config->rc_cutoff;
-    controller->transfer_rate = config->transfer_time > 0.0 ? config->sample_time / config->transfer_time : 0.0;
-    controller->delay_line = delay_line;
-    controller->delay_samples = delay_samples;
+    controller->period = (int64_t)(config->sample_time * 1e9 + 0.5);
+    controller->tolerance = (int64_t)(config->jitter_max * (double)controller->period);
     for (i = 0; i < N; i++) {
+        const int limited = config->transfer_time > 0.0 && isfinite(config->effort[i]);
+        controller->rate[i] = limited ? config->effort[i] * config->sample_time / config->transfer_time : INFINITY;
+        controller->low[i] = finite_bound(config->position_min[i]);
+        controller->high[i] = finite_bound(config->position_max[i]);
+        controller->reference_low[i] = finite_bound(config->position_min[i] + config->reference_margin[i]);
+        controller->reference_high[i] = finite_bound(config->position_max[i] - config->reference_margin[i]);
+        controller->speed[i] = finite_bound(config->velocity_max[i]);
+        controller->tracking[i] = finite_bound(config->tracking_max[i]);
+        controller->torque[i] = finite_bound(config->effort[i]);
+        controller->last_tau[i] = 0.0;
         controller->pending_mode[i] = config->mode[i];
     }
+    for (i = 0; i < UR5_TIMING_COUNT; i++) {
+        controller->timing_counts[i] = 0;
+    }
+    controller->delay_line = delay_line;
+    controller->delay_samples = delay_samples;
+    controller->last_time = 0;
     ur5_controller_reset(controller);
     return UR5_CONTROLLER_OK;
 }
@@ -156,12 +231,20 @@ void ur5_controller_reset(ur5_controller *controller)
     }
     for (i = 0; i < N; i++) {
         controller->x_rc[i] = 0.0;
-        controller->transfer[i] = 0.0;
+        controller->hold[i] = 0.0;
+        controller->transfer[i] = 0;
         controller->config.mode[i] = controller->pending_mode[i];
     }
     controller->delay_index = 0;
+    controller->switching = 0;
+    controller->transferring = 0;
+    controller->started = 0;
+    controller->repeats = 0;
+    controller->state = UR5_STATE_RUN;
     controller->fault = UR5_FAULT_NONE;
     controller->fault_joint = -1;
+    controller->fault_value = 0.0;
+    controller->reaction = UR5_REACTION_NONE;
 }
 
 int ur5_controller_set_mode(ur5_controller *controller, int joint, int mode)
@@ -176,75 +259,152 @@ int ur5_controller_set_mode(ur5_controller *controller, int joint, int mode)
         return UR5_CONTROLLER_EMODE;
     }
     controller->pending_mode[joint] = mode;
+    controller->switching |= mode != controller->config.mode[joint];
     return UR5_CONTROLLER_OK;
 }
 
-/* The supervisor's checks of step 1 (see the header); 0 or the fault, *joint set. A fast pass
- * (one branch: a sum of all inputs is finite iff they all are, barring overflow, and the limit
- * comparisons or-ed together) lets the exact pass run only when something may be wrong. */
-static int supervise(const ur5_controller_config *c, const double *q, const double *qd,
-                     const double *r, const double *rd, const double *rdd, int *joint)
+int ur5_controller_watchdog(const ur5_controller *controller, int64_t now, int periods)
 {
-    double sum = 0.0;
-    int i, beyond = 0;
+    if (controller == NULL || controller->delay_line == NULL) {
+        return -1;
+    }
+    if (!controller->started || now <= controller->last_time) {
+        return 0;
+    }
+    return ((uint64_t)now - (uint64_t)controller->last_time - 1u) / (uint64_t)controller->period
+           >= (uint64_t)(periods > 0 ? periods : 0);
+}
+
+int ur5_controller_brake(const ur5_controller *controller)
+{
+    return controller != NULL && controller->delay_line != NULL && controller->reaction == UR5_REACTION_BRAKE;
+}
+
+int64_t ur5_controller_period(const ur5_controller *controller)
+{
+    return controller == NULL || controller->delay_line == NULL ? 0 : controller->period;
+}
+
+/* The TIME rules of the header for a sample the fast check did not find on time: its code, and in
+ * *advance the samples the clock moves (0, 1 or n). */
+static int classify(const ur5_controller *controller, int64_t time, int *advance)
+{
+    const uint64_t period = (uint64_t)controller->period;
+    uint64_t elapsed, samples;
+    *advance = 0;
+    if (!controller->started) {
+        *advance = 1;
+        return UR5_TIMING_FIRST;
+    }
+    if (time < controller->last_time) {
+        return UR5_TIMING_BACKWARDS;
+    }
+    elapsed = (uint64_t)time - (uint64_t)controller->last_time;
+    samples = elapsed / period + (elapsed % period >= period - period / 2u ? 1u : 0u);
+    if (samples == 0u) {
+        return elapsed == 0u ? UR5_TIMING_REPEATED : UR5_TIMING_EARLY;
+    }
+    *advance = samples > (uint64_t)INT_MAX ? INT_MAX : (int)samples;
+    if (samples == 1u) {
+        return elapsed > period ? UR5_TIMING_LATE : UR5_TIMING_EARLY;
+    }
+    return UR5_TIMING_SKIPPED;
+}
+
+/* The TIMING fault of a sample (0: none) and *value, the samples that make it one. */
+static int timing_fault(const ur5_controller *controller, int timing, int advance, double *value)
+{
+    if (timing == UR5_TIMING_BACKWARDS) {
+        *value = -1.0;
+        return 1;
+    }
+    if (timing == UR5_TIMING_SKIPPED && advance - 1 > controller->config.skip_max) {
+        *value = (double)(advance - 1);
+        return 1;
+    }
+    if (advance == 0 && controller->repeats > controller->config.repeat_max) {
+        *value = (double)controller->repeats;
+        return 1;
+    }
+    return 0;
+}
+
+/* The supervisor of step 1 (see the header) after a failed fast check, or with a timing fault:
+ * the fault, *joint and *value. The bounds are the finite ones of init, except tracking_max (an
+ * overflowing |r - q| is not beyond an unlimited bound). */
+static int supervise(const ur5_controller *c, const double *q, const double *qd, const double *r,
+                     const double *rd, const double *rdd, int timing, double timing_value, int *joint,
+                     double *value)
+{
+    int i;
     for (i = 0; i < N; i++) {
-        sum += q[i] + qd[i] + r[i] + rd[i] + rdd[i];
-        beyond |= (q[i] < c->position_min[i]) | (q[i] > c->position_max[i]) | (fabs(qd[i]) > c->velocity_max[i])
-                  | (fabs(r[i] - q[i]) > c->tracking_max[i]);
+        *joint = i;
+        *value = isfinite(q[i]) ? qd[i] : q[i];
+        if (!isfinite(q[i]) || !isfinite(qd[i])) {
+            return UR5_FAULT_NONFINITE_SENSOR;
+        }
     }
     *joint = -1;
-    if (isfinite(sum) && !beyond) {
-        return UR5_FAULT_NONE;
+    *value = timing_value;
+    if (timing) {
+        return UR5_FAULT_TIMING;
     }
     for (i = 0; i < N; i++) {
         *joint = i;
-        if (!isfinite(q[i]) || !isfinite(qd[i]) || !isfinite(r[i]) || !isfinite(rd[i]) || !isfinite(rdd[i])) {
-            return UR5_FAULT_NONFINITE_INPUT;
-        }
-    }
-    for (i = 0; i < N; i++) {
-        *joint = i;
-        if (q[i] < c->position_min[i] || q[i] > c->position_max[i]) {
+        *value = q[i];
+        if (q[i] < c->low[i] || q[i] > c->high[i]) {
             return UR5_FAULT_POSITION;
         }
-        if (fabs(qd[i]) > c->velocity_max[i]) {
+        *value = qd[i];
+        if (fabs(qd[i]) > c->speed[i]) {
             return UR5_FAULT_VELOCITY;
         }
-        if (fabs(r[i] - q[i]) > c->tracking_max[i]) {
+    }
+    for (i = 0; i < N; i++) {
+        *joint = i;
+        *value = r[i];
+        if (!isfinite(r[i]) || r[i] < c->reference_low[i] || r[i] > c->reference_high[i]) {
+            return UR5_FAULT_REFERENCE;
+        }
+        *value = rd[i];
+        if (!isfinite(rd[i]) || fabs(rd[i]) > c->speed[i]) {
+            return UR5_FAULT_REFERENCE;
+        }
+        *value = rdd[i];
+        if (!isfinite(rdd[i])) {
+            return UR5_FAULT_REFERENCE;
+        }
+    }
+    for (i = 0; i < N; i++) {
+        *joint = i;
+        *value = r[i] - q[i];
+        if (fabs(r[i] - q[i]) > c->config.tracking_max[i]) {
             return UR5_FAULT_TRACKING;
         }
     }
     *joint = -1;
-    return UR5_FAULT_NONE; /* only the fast pass' sum overflowed */
+    *value = 0.0;
+    return UR5_FAULT_NONE; /* only an overflowing |r - q| failed the fast check */
 }
 
-/* Step 3 of the header: 1 if some |tau_i| exceeds effort_i, saturated[i] = 1 for those joints. */
-static int over_effort(const double *effort, const double *tau, int *saturated)
-{
-    int i, over = 0;
-    for (i = 0; i < N; i++) {
-        saturated[i] = fabs(tau[i]) > effort[i];
-        over |= saturated[i];
-    }
-    return over;
-}
-
-/* tau = b + s (tau - b) with the largest s in [0, 1] that keeps every |tau_i| <= effort_i
+/* tau = b + s (tau - b) with the largest s in [0, 1] that keeps every |tau_i| <= torque_i
  * (b = V^ + G^: the joint accelerations M^-1 (tau - b) = nu are scaled by s, all in the same
- * proportion), then clipped (for joints where |b_i| alone exceeds effort_i). Returns s. */
-static double scale_into_effort(const double *effort, const double *bias, double *tau)
+ * proportion), then clipped (for joints where |b_i| alone exceeds torque_i); saturated[i] = +1 / -1
+ * where tau_i was above +torque_i / below -torque_i. Returns s. */
+static double scale_into_effort(const double *torque, const double *bias, double *tau, int *saturated)
 {
     double scale = 1.0;
     int i;
     for (i = 0; i < N; i++) {
         const double a = tau[i] - bias[i];
         double limit = 1.0;
-        if (!(bias[i] <= effort[i] && bias[i] >= -effort[i])) {
+        saturated[i] = (tau[i] > torque[i]) - (tau[i] < -torque[i]);
+        if (!(bias[i] <= torque[i] && bias[i] >= -torque[i])) {
             limit = 0.0;
-        } else if (a > effort[i] - bias[i]) {
-            limit = (effort[i] - bias[i]) / a;
-        } else if (a < -effort[i] - bias[i]) {
-            limit = (-effort[i] - bias[i]) / a;
+        } else if (a > torque[i] - bias[i]) {
+            limit = (torque[i] - bias[i]) / a;
+        } else if (a < -torque[i] - bias[i]) {
+            limit = (-torque[i] - bias[i]) / a;
         }
         if (limit < scale) {
             scale = limit;
@@ -252,119 +412,284 @@ static double scale_into_effort(const double *effort, const double *bias, double
     }
     for (i = 0; i < N; i++) {
         tau[i] = bias[i] + scale * (tau[i] - bias[i]);
-        if (tau[i] > effort[i]) {
-            tau[i] = effort[i];
-        } else if (tau[i] < -effort[i]) {
-            tau[i] = -effort[i];
+        if (tau[i] > torque[i]) {
+            tau[i] = torque[i];
+        } else if (tau[i] < -torque[i]) {
+            tau[i] = -torque[i];
         }
     }
     return scale;
 }
 
-/* The safe law: tau = M^(q) (-safe_damping qd) + G^(q) (0 while q is not finite); bias = G^(q). */
-static void safe_law(const ur5_controller *controller, const double *q, const double *qd, double *nu,
-                     double *tau, double *bias)
+/* The linearisation tau = M^ nu + V^ + G^ (+ the drives' friction), eq. 27. */
+static void linearise(const ur5_controller *controller, const double *q, const double *qd,
+                      const double *nu, double *tau)
 {
+    ur5_inverse_dynamics(q, qd, nu, tau);
+    (void)controller;
+}
+
+/* b = V^ + G^ (+ friction): the linearisation at nu = 0, the saturation's fixed point. */
+static void bias_torque(const ur5_controller *controller, const double *q, const double *qd,
+                        double *bias)
+{
+    double zero[N];
     int i;
     for (i = 0; i < N; i++) {
-        bias[i] = 0.0;
-        nu[i] = isfinite(qd[i]) ? -controller->config.safe_damping * qd[i] : 0.0;
+        zero[i] = 0.0;
     }
-    if (!all_finite(q, N)) {
+    linearise(controller, q, qd, zero, bias);
+}
+
+/* 1 if some |tau_i| exceeds torque_i or is not finite (the fast check of step 1's kind) */
+static int beyond_torque(const double *torque, const double *tau)
+{
+    double sum = 0.0, excess = -1.0;
+    int i;
+    for (i = 0; i < N; i++) {
+        sum += tau[i];
+        excess = MAX(excess, fabs(tau[i]) - torque[i]);
+    }
+    return !(excess <= 0.0) || !isfinite(sum);
+}
+
+/* The reaction of the header's state machine for this sample (state SAFE): nu, tau (saturated),
+ * *scale and saturated[]; a non-finite q, qd or torque turns it into BRAKE. */
+static void react(ur5_controller *controller, const double *q, const double *qd, double *nu,
+                  double *tau, double *scale, int *saturated)
+{
+    const ur5_controller_config *c = &controller->config;
+    double bias[N];
+    int i;
+    if (controller->reaction != UR5_REACTION_BRAKE && (!all_finite(q, N) || !all_finite(qd, N))) {
+        controller->reaction = UR5_REACTION_BRAKE;
+    }
+    if (controller->reaction == UR5_REACTION_HOLD) {
         for (i = 0; i < N; i++) {
-            tau[i] = 0.0;
+            nu[i] = c->hold_kp[i] * (controller->hold[i] - q[i]) - c->hold_kd[i] * qd[i];
+        }
+        linearise(controller, q, qd, nu, tau);
+    } else if (controller->reaction == UR5_REACTION_DAMP) {
+        for (i = 0; i < N; i++) {
+            bias[i] = 0.0;
+            nu[i] = -c->safe_damping * qd[i];
+        }
+        ur5_inverse_dynamics(q, bias, nu, tau);
+    }
+    if (controller->reaction != UR5_REACTION_BRAKE && !all_finite(tau, N)) {
+        controller->reaction = UR5_REACTION_BRAKE;
+    }
+    if (controller->reaction == UR5_REACTION_BRAKE) {
+        for (i = 0; i < N; i++) {
+            nu[i] = tau[i] = 0.0;
         }
         return;
     }
-    ur5_inverse_dynamics(q, bias, nu, tau);
-    ur5_gravity(q, bias);
+    if (beyond_torque(controller->torque, tau)) {
+        if (controller->reaction == UR5_REACTION_HOLD) {
+            bias_torque(controller, q, qd, bias);
+        } else {
+            ur5_gravity(q, bias);
+        }
+        *scale = scale_into_effort(controller->torque, bias, tau, saturated);
+    }
 }
 
-static int latch(ur5_controller *controller, int fault, int joint)
+/* Latch `fault` (state SAFE from now on) with its reaction; HOLD holds the position q. */
+static void latch(ur5_controller *controller, int fault, int joint, double value, const double *q)
 {
+    int i;
+    controller->state = UR5_STATE_SAFE;
     controller->fault = fault;
     controller->fault_joint = joint;
-    return fault;
+    controller->fault_value = value;
+    controller->reaction = controller->config.reaction[fault];
+    for (i = 0; i < N; i++) {
+        controller->hold[i] = q[i];
+    }
 }
 
-int ur5_controller_step(ur5_controller *controller, const double *q, const double *qd,
+/* One sample of the RC memory (eq. 138, forward Euler): the ring buffer stores y[i] (x_rc where
+ * nothing is learnt) and the filter steps on what it held D samples ago. */
+static void advance_memory(ur5_controller *controller, const double *y)
+{
+    double *slot = controller->delay_line + (size_t)controller->delay_index * (size_t)N;
+    const double gain = controller->filter_gain;
+    int i;
+    for (i = 0; i < N; i++) {
+        const double delayed = slot[i];
+        slot[i] = y[i];
+        controller->x_rc[i] = controller->x_rc[i] + gain * (-controller->x_rc[i] + delayed);
+    }
+    if (++controller->delay_index == controller->delay_samples) {
+        controller->delay_index = 0;
+    }
+}
+
+/* The samples a gap skipped, filled as samples of zero error (the memory learns nothing). */
+static void fill_skipped(ur5_controller *controller, int samples)
+{
+    int k;
+    for (k = 0; k < samples; k++) {
+        advance_memory(controller, controller->x_rc);
+    }
+}
+
+/* Apply the modes set_mode requested; a joint that switches starts its transfer. */
+static void switch_modes(ur5_controller *controller)
+{
+    int i;
+    for (i = 0; i < N; i++) {
+        if (controller->pending_mode[i] != controller->config.mode[i]) {
+            controller->config.mode[i] = controller->pending_mode[i];
+            if (controller->started && isfinite(controller->rate[i]) && !controller->transfer[i]) {
+                controller->transfer[i] = 1;
+                controller->transferring++;
+            }
+        }
+    }
+    controller->switching = 0;
+}
+
+/* Step 4 of the header: |tau_i - last_tau_i| <= rate_i for the joints in transfer (limited[i] = 1,
+ * no learning: y[i] = x_rc); when `advance`, a joint the bound did not have to limit ends its transfer. */
+static void limit_rate(ur5_controller *controller, int advance, double *tau, double *y, int *limited)
+{
+    int i;
+    for (i = 0; i < N; i++) {
+        const double low = controller->last_tau[i] - controller->rate[i];
+        const double high = controller->last_tau[i] + controller->rate[i];
+        limited[i] = controller->transfer[i] && (tau[i] < low || tau[i] > high);
+        if (limited[i]) {
+            tau[i] = tau[i] < low ? low : high;
+            y[i] = controller->x_rc[i];
+        } else if (controller->transfer[i] && advance) {
+            controller->transfer[i] = 0;
+            controller->transferring--;
+        }
+    }
+}
+
+int ur5_controller_step(ur5_controller *controller, int64_t time, const double *q, const double *qd,
                          const double *r, const double *rd, const double *rdd, double *tau,
                          ur5_controller_status *status)
 {
     const ur5_controller_config *c;
-    double nu[N], y_rc[N], bias[N], scale = 1.0;
-    int saturated[N];
-    double *slot;
-    int i, joint;
+    double nu[N], y_rc[N], scale = 1.0;
+    int saturated[N], limited[N];
+    int i, timing = UR5_TIMING_ON_TIME, advance = 1, latched = 0, clipped = 0, slowed = 0;
     if (controller == NULL || controller->delay_line == NULL || q == NULL || qd == NULL || r == NULL
         || rd == NULL || rdd == NULL || tau == NULL) {
         return -1;
     }
     c = &controller->config;
-    if (controller->fault == UR5_FAULT_NONE) {
-        int fault = supervise(c, q, qd, r, rd, rdd, &joint);
-        if (fault != UR5_FAULT_NONE) {
-            latch(controller, fault, joint);
+    /* the clock: one period (within the tolerance) after the last advancing sample, or classify */
+    if (!(controller->started && (uint64_t)time - (uint64_t)controller->last_time - (uint64_t)(controller->period - controller->tolerance)
+          <= (uint64_t)(2 * controller->tolerance))) {
+        timing = classify(controller, time, &advance);
+    }
+    controller->repeats = advance ? 0 : controller->repeats + 1;
+    controller->timing_counts[timing]++;
+    if (controller->state == UR5_STATE_RUN) {
+        /* step 1, the fast check: the sum of the inputs is finite iff they all are (barring an
+         * overflow, which only sends the sample to the exact check), and the largest excess over
+         * a bound is <= 0 iff no bound is exceeded (a - b <= 0 iff a <= b in IEEE arithmetic) */
+        double sum = 0.0, excess = -1.0, timing_value = 0.0;
+        const int late = timing != UR5_TIMING_ON_TIME && timing_fault(controller, timing, advance, &timing_value);
+        for (i = 0; i < N; i++) {
+            const double position = MAX(q[i] - controller->high[i], controller->low[i] - q[i]);
+            const double reference = MAX(r[i] - controller->reference_high[i], controller->reference_low[i] - r[i]);
+            const double speed = MAX(fabs(qd[i]), fabs(rd[i])) - controller->speed[i];
+            const double tracking = fabs(r[i] - q[i]) - controller->tracking[i];
+            sum += q[i] + qd[i] + r[i] + rd[i] + rdd[i];
+            excess = MAX(excess, MAX(MAX(position, reference), MAX(speed, tracking)));
+        }
+        if (!(excess <= 0.0) || !isfinite(sum) || late) {
+            int joint;
+            double value;
+            const int fault = supervise(controller, q, qd, r, rd, rdd, late, timing_value, &joint, &value);
+            if (fault != UR5_FAULT_NONE) {
+                latch(controller, fault, joint, value, q);
+                latched = 1;
+            }
         }
     }
-    if (controller->fault == UR5_FAULT_NONE) {
+    if (controller->state == UR5_STATE_RUN) {
+        if (advance && controller->switching) {
+            switch_modes(controller);
+        }
+        if (advance > 1) {
+            fill_skipped(controller, advance - 1);
+        }
         for (i = 0; i < N; i++) {
             /* eq. 128 and eq. 140 in the reference's operation order */
             const double e = r[i] - q[i];
             const double ed = rd[i] - qd[i];
-            const double ct = rdd[i] + c->ct_kd[i] * ed + c->ct_kp[i] * e;
-            double u;
-            y_rc[i] = controller->x_rc[i] + e;
-            u = -c->rc_kp[i] * e - c->rc_kd[i] * ed + c->rc_krc[i] * y_rc[i];
-            const int mode = controller->pending_mode[i];
-            if (mode != c->mode[i]) {
-                /* bumpless: the new law starts from the old law's output */
-                const double old = (c->mode[i] == UR5_RC ? u : ct) + controller->transfer[i];
-                controller->transfer[i] = controller->transfer_rate > 0.0 ? old - (mode == UR5_RC ? u : ct) : 0.0;
-                controller->config.mode[i] = mode;
-            }
-            nu[i] = mode == UR5_RC ? u : ct;
-            if (controller->transfer[i] != 0.0) {
-                nu[i] = nu[i] + controller->transfer[i];
-                controller->transfer[i] = controller->transfer[i] - controller->transfer_rate * controller->transfer[i];
+            if (c->mode[i] == UR5_RC) {
+                y_rc[i] = controller->x_rc[i] + e;
+                nu[i] = -c->rc_kp[i] * e - c->rc_kd[i] * ed + c->rc_krc[i] * y_rc[i];
+            } else {
+                y_rc[i] = controller->x_rc[i];
+                nu[i] = rdd[i] + c->ct_kd[i] * ed + c->ct_kp[i] * e;
             }
         }
-        ur5_inverse_dynamics(q, qd, nu, tau);
-        if (!isfinite(tau[0] + tau[1] + tau[2] + tau[3] + tau[4] + tau[5]) && !all_finite(tau, N)) {
-            latch(controller, UR5_FAULT_NONFINITE_TORQUE, -1);
-        }
-    }
-    if (controller->fault != UR5_FAULT_NONE) {
-        safe_law(controller, q, qd, nu, tau, bias);
-    }
-    if (over_effort(c->effort, tau, saturated)) {
-        if (controller->fault == UR5_FAULT_NONE) {
-            for (i = 0; i < N; i++) {
-                bias[i] = 0.0;
+        linearise(controller, q, qd, nu, tau);
+        if (beyond_torque(controller->torque, tau)) {
+            if (!all_finite(tau, N)) {
+                latch(controller, UR5_FAULT_NONFINITE_TORQUE, -1, 0.0, q);
+                latched = 1;
+            } else {
+                double bias[N];
+                bias_torque(controller, q, qd, bias);
+                scale = scale_into_effort(controller->torque, bias, tau, saturated);
+                clipped = 1;
+                if (c->anti_windup && scale < 1.0) {
+                    for (i = 0; i < N; i++) {
+                        y_rc[i] = controller->x_rc[i];
+                    }
+                }
             }
-            ur5_inverse_dynamics(q, qd, bias, bias);
         }
-        scale = scale_into_effort(c->effort, bias, tau);
     }
-    if (controller->fault == UR5_FAULT_NONE) {
-        /* the RC memory (eq. 138, forward Euler), with the anti-windup rule of the header */
-        const int learn = scale == 1.0 || !c->anti_windup;
-        slot = controller->delay_line + (size_t)controller->delay_index * (size_t)N;
-        for (i = 0; i < N; i++) {
-            const double delayed = slot[i];
-            slot[i] = learn && c->mode[i] == UR5_RC ? y_rc[i] : controller->x_rc[i];
-            controller->x_rc[i] = controller->x_rc[i] + controller->filter_gain * (-controller->x_rc[i] + delayed);
+    if (controller->state == UR5_STATE_RUN) {
+        if (controller->transferring) {
+            limit_rate(controller, advance, tau, y_rc, limited);
+            slowed = 1;
         }
-        controller->delay_index = (controller->delay_index + 1) % controller->delay_samples;
+        if (advance) {
+            advance_memory(controller, y_rc);
+        }
+    } else {
+        react(controller, q, qd, nu, tau, &scale, saturated);
+        clipped = scale < 1.0;
+    }
+    if (advance) {
+        memcpy(controller->last_tau, tau, sizeof controller->last_tau);
+        controller->last_time = time;
+        controller->started = 1;
     }
     if (status != NULL) {
-        for (i = 0; i < N; i++) {
-            status->nu[i] = nu[i];
-            status->saturated[i] = saturated[i];
+        memcpy(status->nu, nu, sizeof status->nu);
+        if (clipped) {
+            memcpy(status->saturated, saturated, sizeof status->saturated);
+        } else {
+            memset(status->saturated, 0, sizeof status->saturated);
+        }
+        if (slowed) {
+            memcpy(status->rate_limited, limited, sizeof status->rate_limited);
+        } else {
+            memset(status->rate_limited, 0, sizeof status->rate_limited);
         }
         status->torque_scale = scale;
+        status->state = latched ? UR5_STATE_FAULT : controller->state;
         status->fault = controller->fault;
         status->fault_joint = controller->fault_joint;
+        status->fault_value = controller->fault_value;
+        status->reaction = controller->reaction;
+        status->brake = controller->reaction == UR5_REACTION_BRAKE;
+        status->timing = timing;
+        status->elapsed = advance;
+        memcpy(status->timing_counts, controller->timing_counts, sizeof status->timing_counts);
     }
     return controller->fault;
 }
@@ -377,7 +702,7 @@ const char *ur5_controller_strerror(int code)
     case UR5_CONTROLLER_ENULL:
         return "controller, config or delay_line is NULL (or the controller was never initialised)";
     case UR5_CONTROLLER_ESAMPLE_TIME:
-        return "sample_time must be finite and positive";
+        return "sample_time must be finite, positive and at most 1e6 s";
     case UR5_CONTROLLER_ECT_GAIN:
         return "ct_kp and ct_kd must be finite and positive (eq. 124)";
     case UR5_CONTROLLER_ERC_GAIN:
@@ -393,17 +718,25 @@ const char *ur5_controller_strerror(int code)
     case UR5_CONTROLLER_EANTI_WINDUP:
         return "anti_windup must be 0 or 1";
     case UR5_CONTROLLER_EEFFORT:
-        return "effort must be positive (INFINITY: no saturation)";
+        return "effort must be positive; NaN means not configured: set it, or UR5_UNLIMITED for no saturation";
     case UR5_CONTROLLER_EPOSITION:
-        return "position_min must be below position_max (neither NaN)";
+        return "position_min must be below position_max; NaN means not configured: set them, or -/+UR5_UNLIMITED";
     case UR5_CONTROLLER_EVELOCITY:
-        return "velocity_max must be positive (INFINITY: unchecked)";
+        return "velocity_max must be positive; NaN means not configured (the robot file has no velocity): set it, or UR5_UNLIMITED";
     case UR5_CONTROLLER_ETRACKING:
-        return "tracking_max must be positive (INFINITY: unchecked)";
+        return "tracking_max must be positive; NaN means not configured (no joint range to derive it from): set it, or UR5_UNLIMITED";
+    case UR5_CONTROLLER_EREFERENCE_MARGIN:
+        return "reference_margin must be finite, >= 0 and below half the joint range; NaN means not configured";
+    case UR5_CONTROLLER_EREACTION:
+        return "reaction[fault] must be UR5_REACTION_HOLD, _DAMP or _BRAKE (NONE for FAULT_NONE; NONFINITE_SENSOR always BRAKE)";
+    case UR5_CONTROLLER_EHOLD_GAIN:
+        return "hold_kp and hold_kd must be finite and positive";
     case UR5_CONTROLLER_ESAFE_DAMPING:
         return "safe_damping must be finite and non-negative";
     case UR5_CONTROLLER_ETRANSFER_TIME:
         return "transfer_time must be 0 or finite and at least sample_time";
+    case UR5_CONTROLLER_ETIMING:
+        return "jitter_max must be in [0, 0.5), skip_max and repeat_max >= 0";
     case UR5_CONTROLLER_EPARAMETERS:
         return "the run-time parameters p must be finite";
     case UR5_CONTROLLER_EJOINT:
@@ -418,17 +751,43 @@ const char *ur5_controller_fault_string(int fault)
     switch (fault) {
     case UR5_FAULT_NONE:
         return "no fault: the control law runs";
-    case UR5_FAULT_NONFINITE_INPUT:
-        return "a measurement or reference is not finite";
+    case UR5_FAULT_NONFINITE_SENSOR:
+        return "a measured q or qd is not finite";
     case UR5_FAULT_POSITION:
         return "a joint position is outside [position_min, position_max]";
     case UR5_FAULT_VELOCITY:
         return "a joint speed exceeds velocity_max";
     case UR5_FAULT_TRACKING:
         return "a tracking error |r - q| exceeds tracking_max";
+    case UR5_FAULT_REFERENCE:
+        return "a reference is not finite, r is outside the range less reference_margin, or |r'| > velocity_max";
+    case UR5_FAULT_TIMING:
+        return "the clock went back, a gap skipped more than skip_max samples, or more than repeat_max did not advance";
     case UR5_FAULT_NONFINITE_TORQUE:
         return "the control law computed a non-finite torque";
     default:
         return "unknown fault";
+    }
+}
+
+const char *ur5_controller_timing_string(int timing)
+{
+    switch (timing) {
+    case UR5_TIMING_ON_TIME:
+        return "one period (within jitter_max Ts) after the last advancing sample";
+    case UR5_TIMING_FIRST:
+        return "the first sample after init";
+    case UR5_TIMING_LATE:
+        return "one period late by more than jitter_max Ts (warning; advances one sample)";
+    case UR5_TIMING_EARLY:
+        return "early by more than jitter_max Ts (warning; within half a period of the last: does not advance)";
+    case UR5_TIMING_REPEATED:
+        return "the same timestamp again (warning; does not advance)";
+    case UR5_TIMING_SKIPPED:
+        return "n > 1 periods after the last (warning; n - 1 samples filled, beyond skip_max a TIMING fault)";
+    case UR5_TIMING_BACKWARDS:
+        return "before the last advancing sample (a TIMING fault)";
+    default:
+        return "unknown timing";
     }
 }

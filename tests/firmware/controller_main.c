@@ -14,7 +14,7 @@ int main(void)
     wam7_controller_status status;
     double q[WAM7_NDOF], qd[WAM7_NDOF], r[WAM7_NDOF], rd[WAM7_NDOF], rdd[WAM7_NDOF], tau[WAM7_NDOF];
     int i, code;
-    wam7_controller_default_config(&config); /* thesis gains, the robot file's limits */
+    wam7_controller_default_config(&config); /* thesis gains, the robot file's limits, every check on */
     code = wam7_controller_init(&controller, &config, delay_line, sizeof delay_line / sizeof delay_line[0]);
     if (code != WAM7_CONTROLLER_OK) {
         fprintf(stderr, "wam7_controller_init: %s\n", wam7_controller_strerror(code));
@@ -24,7 +24,7 @@ int main(void)
         q[i] = r[i] = 0.1 * (i + 1);
         qd[i] = rd[i] = rdd[i] = 0.0;
     }
-    if (wam7_controller_step(&controller, q, qd, r, rd, rdd, tau, &status) != WAM7_FAULT_NONE) {
+    if (wam7_controller_step(&controller, 0, q, qd, r, rd, rdd, tau, &status) != WAM7_FAULT_NONE) {
         fprintf(stderr, "fault: %s\n", wam7_controller_fault_string(status.fault));
         return 1;
     }

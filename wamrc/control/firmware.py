@@ -6,7 +6,8 @@ loop (wamrc/plant/closed_loop.c calls its step through a function pointer) and f
     config = controller.default_config()            # the C defaults (thesis gains, robot limits)
     config.mode[1] = RC
     controller.init(config)
-    tau, status = controller.step(q, qd, r, rd, rdd)  # tau: a reused array
+    tau, status = controller.step(q, qd, r, rd, rdd)  # tau: a reused array; the sample k = 0, 1, ...
+    tau, status = controller.step(q, qd, r, rd, rdd, time=k * controller.period)  # or a timestamp [ns]
 
 The library is NAME_controller.c and the folder's dynamics sources (the manifest's `sources`)
 compiled together with the strict flags and -ffp-contract=off (no fused multiply-adds), which
@@ -21,16 +22,23 @@ from pathlib import Path
 
 import numpy as np
 
-from gen.emit.controller import ERRORS, FAULTS, STATUS_FIELDS, Field, config_fields
+from gen.cache import cache_dir
+from gen.emit.controller import (ERRORS, FAULTS, REACTIONS, STATE_FIELDS, STATES, STATUS_FIELDS, TIMINGS, Field,
+                                 config_fields)
 from wamrc.control.computed_torque import ComputedTorque
 from wamrc.control.repetitive import RepetitiveController
-from gen.cache import cache_dir
 from wamrc.dynamics.compiled import GENERATED_DIR, build_library
 
 CT, RC = 0, 1
 """Joint modes (NAME_CT, NAME_RC)."""
-FAULT_CODES = {name: code for code, (name, _) in enumerate(FAULTS)}
+FAULT_CODES = {name: code for code, (name, *_) in enumerate(FAULTS)}
 """NAME_FAULT_* by name, e.g. FAULT_CODES["POSITION"]."""
+REACTION_CODES = {name: code for code, (name, _) in enumerate(REACTIONS)}
+"""NAME_REACTION_* by name."""
+STATE_CODES = {name: code for code, (name, _) in enumerate(STATES)}
+"""NAME_STATE_* by name."""
+TIMING_CODES = {name: code for code, (name, _) in enumerate(TIMINGS)}
+"""NAME_TIMING_* by name."""
 ERROR_CODES = {name: code for code, (name, _) in enumerate(ERRORS)}
 """NAME_CONTROLLER_* return codes of init / set_mode by name."""
 FLAGS = ("-O2", "-ffp-contract=off")
@@ -45,10 +53,11 @@ class ControllerError(ValueError):
 
 
 def _structure(name: str, fields: tuple[Field, ...], ndof: int, nparams: int,
-               real: type = ctypes.c_double) -> type[ctypes.Structure]:
+               real: type = ctypes.c_double, config: type | None = None) -> type[ctypes.Structure]:
     """The ctypes mirror of a struct the template declares from the same Field list."""
-    scalar = {"real": real, "int": ctypes.c_int}
-    count = {"N": ndof, "NPARAMS": nparams}
+    scalar = {"real": real, "int": ctypes.c_int, "int64": ctypes.c_int64, "pointer": ctypes.POINTER(real),
+              "config": config}
+    count = {"N": ndof, "NPARAMS": nparams, "NFAULTS": len(FAULTS), "NTIMING": len(TIMINGS)}
     layout = [(f.name, scalar[f.ctype] * count[f.count] if f.count else scalar[f.ctype]) for f in fields]
     return type(name, (ctypes.Structure,), {"_fields_": layout})
 
@@ -66,15 +75,18 @@ class FirmwareController:
         reals = ctypes.POINTER(real)
         self.Config = _structure(f"{name}_controller_config", config_fields(runtime_parameters), ndof, nparams, real)
         self.Status = _structure(f"{name}_controller_status", STATUS_FIELDS, ndof, nparams, real)
+        self.State = _structure(f"{name}_controller", STATE_FIELDS, ndof, nparams, real, self.Config)
         self.status = self.Status()
+        self.state = self.State()
         self.tau = np.zeros(ndof, dtype=self.dtype)
-        # the NAME_controller struct: its config, 3 + 2 N reals or pointers, 4 + N ints (an upper bound)
-        self._state = np.zeros((ctypes.sizeof(self.Config) + 8 * (3 + 2 * ndof) + 4 * (4 + ndof)) // 8 + 2)
         self._delay_line = np.zeros(0)
         self._function("init", ctypes.c_int, [ctypes.c_void_p, ctypes.POINTER(self.Config), reals, ctypes.c_size_t])
-        self._function("step", ctypes.c_int, [ctypes.c_void_p] + [reals] * 6 + [ctypes.POINTER(self.Status)])
+        self._function("step", ctypes.c_int, [ctypes.c_void_p, ctypes.c_int64] + [reals] * 6
+                       + [ctypes.POINTER(self.Status)])
         self._function("set_mode", ctypes.c_int, [ctypes.c_void_p, ctypes.c_int, ctypes.c_int])
         self._function("reset", None, [ctypes.c_void_p])
+        self._function("watchdog", ctypes.c_int, [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int])
+        self._function("period", ctypes.c_int64, [ctypes.c_void_p])
         self._function("default_config", None, [ctypes.POINTER(self.Config)])
         self._function("delay_samples", ctypes.c_int, [real, real])
         self._function("strerror", ctypes.c_char_p, [ctypes.c_int])
@@ -84,6 +96,7 @@ class FirmwareController:
         self._reals = reals
         self._status_pointer = ctypes.byref(self.status)
         self.initialised = False
+        self.samples = 0
 
     @classmethod
     def load(cls, folder: str | Path, build_dir: str | Path | None = None,
@@ -132,6 +145,7 @@ class FirmwareController:
         self._check(self._c_init(self.address, ctypes.byref(config), self._delay_line.ctypes.data_as(self._reals),
                                  self._delay_line.size))
         self.initialised = True
+        self.samples = 0
 
     def _check(self, code: int) -> None:
         if code != 0:
@@ -140,7 +154,12 @@ class FirmwareController:
     @property
     def address(self) -> int:
         """The address of the C controller state (for C code that steps it)."""
-        return self._state.ctypes.data
+        return ctypes.addressof(self.state)
+
+    @property
+    def period(self) -> int:
+        """Ts in ns, the unit of the timestamps (NAME_controller_period; 0 before init)."""
+        return self._c_period(self.address) if self.initialised else 0
 
     @property
     def step_address(self) -> int:
@@ -152,11 +171,19 @@ class FirmwareController:
         """The address of `status` (the NAME_controller_status the Python calls fill)."""
         return ctypes.addressof(self.status)
 
-    def step(self, q, qd, r, rd, rdd) -> tuple[np.ndarray, ctypes.Structure]:
-        """One sample; returns (tau, status), both reused by the next call (copy to keep them)."""
+    def step(self, q, qd, r, rd, rdd, time: int | None = None) -> tuple[np.ndarray, ctypes.Structure]:
+        """One sample taken at `time` [ns] (default: the next period after the last call's, from
+        0 after init); returns (tau, status), both reused by the next call (copy to keep them)."""
         self._inputs[0], self._inputs[1], self._inputs[2], self._inputs[3], self._inputs[4] = q, qd, r, rd, rdd
-        self._c_step(self.address, *self._pointers, self._status_pointer)
+        if time is None:
+            time = self.samples * self.period
+        self._c_step(self.address, time, *self._pointers, self._status_pointer)
+        self.samples = time // self.period + 1
         return self.tau, self.status
+
+    def watchdog(self, now: int, periods: int) -> bool:
+        """NAME_controller_watchdog: has the loop not run for more than `periods` periods at `now` [ns]?"""
+        return self._c_watchdog(self.address, now, periods) == 1
 
     def set_mode(self, joint: int, mode: int) -> None:
         """NAME_controller_set_mode: bumpless switch of `joint` (0-based) from the next step."""
@@ -167,12 +194,24 @@ class FirmwareController:
         self._c_reset(self.address)
 
 
+def unsupervised(config: ctypes.Structure) -> ctypes.Structure:
+    """`config` with every supervisor limit explicitly unlimited (NAME_UNLIMITED), a margin of 0
+    and no saturation: the thesis' simulated loop, which has neither (returns `config`)."""
+    for j in range(len(config.effort)):
+        config.effort[j] = config.velocity_max[j] = config.tracking_max[j] = np.inf
+        config.position_min[j], config.position_max[j] = -np.inf, np.inf
+        config.reference_margin[j] = 0.0
+    return config
+
+
 def thesis_config(controller: FirmwareController, computed_torque: ComputedTorque, repetitive: RepetitiveController,
-                  repetitive_mask: np.ndarray, parameters: np.ndarray | None = None) -> ctypes.Structure:
+                  repetitive_mask: np.ndarray, parameters: np.ndarray | None = None,
+                  supervised: bool = False) -> ctypes.Structure:
     """The configuration that makes the C controller the Python reference's law exactly: the
     gains, Ts, wc and L of `computed_torque` / `repetitive`, RC where `repetitive_mask`, the
-    linearisation's parameters p (run-time-parameter variant), and no saturation, no supervisor
-    limits (the thesis' loop has neither)."""
+    linearisation's parameters p (run-time-parameter variant), and no saturation; no supervisor
+    limits (the thesis' loop has none) unless `supervised`, which keeps the robot file's (the
+    supervisor must then never act: it changes no torque unless it trips)."""
     config = controller.default_config()
     if controller.delay_samples(repetitive.sample_time, repetitive.delay) != repetitive.delay_samples:
         raise ValueError(f"L / Ts = {repetitive.delay / repetitive.sample_time!r} rounds differently in C "
@@ -186,8 +225,9 @@ def thesis_config(controller: FirmwareController, computed_torque: ComputedTorqu
         config.rc_kp[j], config.rc_kd[j], config.rc_krc[j] = (repetitive.gains.kp, repetitive.gains.kd,
                                                               repetitive.gains.krc)
         config.mode[j] = RC if mask[j] else CT
-        config.effort[j] = config.velocity_max[j] = config.tracking_max[j] = np.inf
-        config.position_min[j], config.position_max[j] = -np.inf, np.inf
+        config.effort[j] = np.inf
+    if not supervised:
+        unsupervised(config)
     if controller.runtime_parameters:
         if parameters is None or np.shape(parameters) != (controller.nparams,):
             raise ValueError(f"parameters: need {controller.nparams} values (10 per link, then any drive parameters)")

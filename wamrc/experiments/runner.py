@@ -46,7 +46,7 @@ import numpy as np
 from gen.drives import drive_kinds, parameter_values
 from gen.robot import PARAMETERS_PER_LINK, Robot, RobotFileError, load
 from wamrc.control.computed_torque import ComputedTorque
-from wamrc.control.firmware import CT, RC, FirmwareController
+from wamrc.control.firmware import CT, RC, FirmwareController, unsupervised
 from wamrc.control.gains import THESIS_GAINS, RepetitiveGains
 from wamrc.control.linearization import FeedbackLinearization, generated_folder, load_dynamics
 from wamrc.control.repetitive import JointSwitch, RepetitiveController, corrected_delay
@@ -488,7 +488,7 @@ def _check_imperfections(spec: ExperimentSpec, robot: Robot) -> None:
 def controller_config(controller: FirmwareController, resolved: Resolved):
     """The C controller's configuration for the resolved experiment: its gains, modes, Ts, wc,
     L, nominal parameters, effort (inf: no saturation) and anti-windup; no supervisor limits."""
-    config = controller.default_config()
+    config = unsupervised(controller.default_config())
     spec = resolved.spec
     config.sample_time, config.rc_cutoff, config.rc_delay = spec.sample_time, spec.controller.cutoff, resolved.delay
     config.anti_windup = int(spec.controller.anti_windup)
@@ -498,8 +498,6 @@ def controller_config(controller: FirmwareController, resolved: Resolved):
         config.rc_kp[j], config.rc_kd[j], config.rc_krc[j] = gains.rc_kp[j], gains.rc_kd[j], gains.rc_krc[j]
         config.mode[j] = RC if resolved.repetitive[j] else CT
         config.effort[j] = resolved.effort[j]
-        config.velocity_max[j] = config.tracking_max[j] = np.inf
-        config.position_min[j], config.position_max[j] = -np.inf, np.inf
     config.p[:] = [float(value) for value in resolved.parameters]
     return config
 

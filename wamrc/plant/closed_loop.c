@@ -5,7 +5,10 @@
  *   control:  tau_c[k] = the shipped controller's step (generated/NAME/NAME_controller.c: the
  *             CT / RC law per joint and tau_c = M^(q) nu + V^(q, qd) + G^(q), eq. 27, through the
  *             generated inverse dynamics, its saturation and anti-windup), unless the sample is
- *             missed (then tau_c[k] = tau_c[k-1] and the controller does not advance);
+ *             missed (then tau_c[k] = tau_c[k-1] and the controller does not advance: its clock
+ *             is the count of its calls, so it does not see the gap, as the Python engine's
+ *             controllers do not; the firmware's own handling of a skipped sample, which fills
+ *             the RC memory, is tested in tests/firmware/controller);
  *   actuate:  apply tau_c[k - delay] (0 before the first command) for plant_steps[k] MuJoCo steps
  *             (zero-order hold; friction, eq. 169, is added by the passive callback inside every
  *             step, eq. 171), by the plant's own stepping (plant_step.c, as Plant.step).
@@ -17,6 +20,7 @@
  * widened back. With no imperfection the loop is the thesis' loop, and it is the Python
  * engine's loop operation for operation in every case (tests/test_case2.py, tests/test_runner.py). */
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 #include <mujoco/mjdata.h>
@@ -25,7 +29,7 @@
 #define WAMRC_MAX_DOF 32
 
 /* NAME_controller_step with the controller, real and status types erased */
-typedef int (*wamrc_controller_step)(void *controller, const void *q, const void *qd, const void *r,
+typedef int (*wamrc_controller_step)(void *controller, int64_t time, const void *q, const void *qd, const void *r,
                                      const void *rd, const void *rdd, void *tau, void *status);
 typedef void (*wamrc_mj_step)(const mjModel *m, mjData *d);
 typedef void (*wamrc_plant_step)(mjModel *m, mjData *d, int nstep, wamrc_mj_step step, mjfTime *timer);
@@ -35,7 +39,9 @@ typedef struct {
     const int *plant_steps;       /* nticks: MuJoCo steps after sample k */
     const double *r, *rd, *rdd;   /* reference, nticks x ndof */
     wamrc_controller_step controller_step;
-    void *controller;             /* the initialised NAME_controller */
+    void *controller;             /* the initialised NAME_controller ... */
+    int64_t controller_period;    /* ... its period [ns] (NAME_controller_period) */
+    int64_t controller_calls;     /* steps so far: the controller's clock is controller_calls x period */
     void *status;                 /* a NAME_controller_status ... */
     const void *status_nu;        /* ... and its nu member */
     int single;                   /* 1: the controller's reals are float */
@@ -85,14 +91,15 @@ static void sense(const wamrc_loop *loop, const mjData *d, int k, double *v)
     }
 }
 
-static int control(const wamrc_loop *loop, int k)
+static int control(wamrc_loop *loop, int k)
 {
     const int n = loop->ndof;
     const size_t at = (size_t)k * (size_t)n;
+    const int64_t time = loop->controller_calls++ * loop->controller_period;
     int j, fault;
     if (!loop->single) {
-        fault = loop->controller_step(loop->controller, loop->q_measured + at, loop->qd_measured + at, loop->r + at,
-                                      loop->rd + at, loop->rdd + at, loop->tau + at, loop->status);
+        fault = loop->controller_step(loop->controller, time, loop->q_measured + at, loop->qd_measured + at,
+                                      loop->r + at, loop->rd + at, loop->rdd + at, loop->tau + at, loop->status);
         memcpy(loop->nu + at, loop->status_nu, (size_t)n * sizeof(double));
         return fault;
     } else {
@@ -105,7 +112,7 @@ static int control(const wamrc_loop *loop, int k)
             in[3][j] = (float)loop->rd[at + j];
             in[4][j] = (float)loop->rdd[at + j];
         }
-        fault = loop->controller_step(loop->controller, in[0], in[1], in[2], in[3], in[4], out, loop->status);
+        fault = loop->controller_step(loop->controller, time, in[0], in[1], in[2], in[3], in[4], out, loop->status);
         for (j = 0; j < n; j++) {
             loop->tau[at + j] = (double)out[j];
             loop->nu[at + j] = (double)nu[j];

@@ -80,6 +80,7 @@ class _Loop(ctypes.Structure):
         ("ndof", ctypes.c_int), ("nticks", ctypes.c_int), ("plant_steps", _INTS),
         ("r", _DOUBLES), ("rd", _DOUBLES), ("rdd", _DOUBLES),
         ("controller_step", ctypes.c_void_p), ("controller", ctypes.c_void_p),
+        ("controller_period", ctypes.c_int64), ("controller_calls", ctypes.c_int64),
         ("status", ctypes.c_void_p), ("status_nu", ctypes.c_void_p), ("single", ctypes.c_int),
         ("plant_step", ctypes.c_void_p), ("step", ctypes.c_void_p), ("timer", ctypes.c_void_p),
         ("resolution", _DOUBLES), ("position_noise", _DOUBLES), ("velocity_noise", _DOUBLES),
@@ -122,6 +123,7 @@ def run_closed_loop(plant: Plant, controller: FirmwareController, reference: tup
     loop = _Loop(
         ndof=ndof, nticks=nticks,
         controller_step=controller.step_address, controller=controller.address,
+        controller_period=controller.period, controller_calls=controller.samples,
         status=controller.status_address, status_nu=controller.status_address + type(controller.status).nu.offset,
         single=int(controller.precision == "float"),
         plant_step=ctypes.cast(plant_step_function(), ctypes.c_void_p), step=MJ_STEP, timer=MJCB_TIME,
@@ -130,6 +132,7 @@ def run_closed_loop(plant: Plant, controller: FirmwareController, reference: tup
         actuator_delay=conditions.actuator_delay, **pointer,
     )
     failed = function(plant.model._address, plant.data._address, ctypes.byref(loop))
+    controller.samples = loop.controller_calls
     if failed < 0:
         raise ValueError(f"closed loop: at most {MAX_DOF} joints, got {ndof}")
     if failed:

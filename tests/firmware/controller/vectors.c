@@ -1,7 +1,8 @@
 /* Test vectors for cross-CPU comparison (tests/test_controller_c.py): the generated dynamics at
- * pseudo-random states and a 3 s closed loop of the controller (RC on joint 2, the default
- * limits) on the simulated arm, every number printed exactly (C99 %a). The states come from an
- * integer generator, so they are the same bits on every CPU. */
+ * pseudo-random states and a 3 s closed loop of the controller (RC on joint 2, the defaults but
+ * for velocity_max and tracking_max, unlimited) on the simulated arm, every number printed
+ * exactly (C99 %a). The states come from an integer generator, so they are the same bits on every
+ * CPU. */
 #include <math.h>
 #include <stdio.h>
 
@@ -56,6 +57,9 @@ int main(void)
     }
     wam7_controller_default_config(&config);
     config.mode[1] = WAM7_RC;
+    for (i = 0; i < N; i++) { /* the reference below runs at up to 1.26 rad/s and starts 0.2 rad away */
+        config.velocity_max[i] = config.tracking_max[i] = WAM7_UNLIMITED;
+    }
     if (wam7_controller_init(&controller, &config, delay_line, sizeof delay_line / sizeof *delay_line) != 0) {
         return 1;
     }
@@ -70,7 +74,8 @@ int main(void)
             rd[i] = 0.4 * PI * cos(2.0 * PI * t + (double)i);
             rdd[i] = -0.8 * PI * PI * sin(2.0 * PI * t + (double)i);
         }
-        wam7_controller_step(&controller, plant.q, plant.qd, r, rd, rdd, tau, &status);
+        wam7_controller_step(&controller, (int64_t)k * wam7_controller_period(&controller), plant.q, plant.qd, r, rd, rdd,
+                             tau, &status);
         print("step", tau, N);
         model_plant_step(&plant, tau, NULL, 1e-4, 10);
     }
