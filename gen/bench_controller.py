@@ -1,12 +1,14 @@
 """`python -m gen.bench_controller`: the shipped C controller of generated/wam7 (one full
-NAME_controller_step: law + supervisor + inverse dynamics, double) against the Python reference
-controller's step, and the controller's footprint on microcontrollers.
+NAME_controller_step: clock, supervisor, law, inverse dynamics, status; double) against the Python
+reference controller's step, and the controller's footprint on microcontrollers.
 
-Step: gen/bench_controller_harness.c, built with -O3 -march=x86-64-v3 -ffp-contract=off (valgrind
+Step: gen/bench_controller_harness.c, built with -O2 -march=x86-64-v3 -ffp-contract=off (valgrind
 cannot run AVX-512; no fused multiply-adds, so the results stay bit-identical to the reference),
-runs batches of steps over pre-generated states near a reference (every default limit on, RC on
-every joint, nothing trips): median ns per step over the batches, and instructions per step under
-`valgrind --tool=callgrind`. The Python side is wamrc.control's JointSwitch(RepetitiveController,
+runs batches of steps one period apart over pre-generated states near a reference (every default
+check on, RC on every joint, nothing trips, every sample on time; the status filled): median ns
+per step over the batches, and instructions per step under `valgrind --tool=callgrind`, also for
+the x86-64 baseline ISA (-O2 alone) with the part of it that is the dynamics (NAME_inverse_dynamics
+and its sincos). The Python side is wamrc.control's JointSwitch(RepetitiveController,
 ComputedTorque) plus FeedbackLinearization.torque on the same kind of states, timed in this process.
 
 Footprint: every C source of the folder (the dynamics core NAME_dynamics.c, which is all the
@@ -38,8 +40,10 @@ from gen.robot import load
 
 REPOSITORY = Path(__file__).resolve().parent.parent
 HARNESS_C = Path(__file__).resolve().parent / "bench_controller_harness.c"
-OPTIMISATION = ["-O3", "-march=x86-64-v3", "-ffp-contract=off"]
-STEP_TARGETS = {"ns": 400.0, "instructions": 2500.0}
+OPTIMISATION = ["-O2", "-march=x86-64-v3", "-ffp-contract=off"]
+BASELINE = ["-O2", "-ffp-contract=off"]
+"""The x86-64 baseline ISA (SSE2, two-operand instructions): more instructions for the same work."""
+STEP_TARGETS = {"ns": 400.0, "instructions": 2600.0}
 CORTEX = {
     "cortex-m7 (double)": ["-mthumb", "-mcpu=cortex-m7", "-mfpu=fpv5-d16", "-mfloat-abi=hard"],
     "cortex-m4f (float)": ["-mthumb", "-mcpu=cortex-m4", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard",
@@ -48,11 +52,11 @@ CORTEX = {
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wconversion"]
 
 
-def build_step_harness(folder: Path, out: Path) -> Path:
+def build_step_harness(folder: Path, out: Path, flags: list[str] = OPTIMISATION) -> Path:
     """The harness linked with the folder's controller and the dynamics core it calls."""
     name = "wam7"
-    executable = out / "bench_controller"
-    _run(["cc", "-std=c99", *OPTIMISATION, f"-I{folder}", str(HARNESS_C), str(folder / f"{name}_controller.c"),
+    executable = out / f"bench_controller{'_baseline' if flags is BASELINE else ''}"
+    _run(["cc", "-std=c99", *flags, f"-I{folder}", str(HARNESS_C), str(folder / f"{name}_controller.c"),
           str(folder / f"{name}_dynamics.c"), "-o", str(executable), "-lm"])
     return executable
 
@@ -63,14 +67,18 @@ def c_step(executable: Path, batches: int, calls: int) -> float:
     return statistics.median(float(line) for line in lines)
 
 
-def c_step_instructions(executable: Path, calls: int, scratch: Path) -> float:
-    """Instructions per step inside the measured loop (callgrind)."""
+def c_step_instructions(executable: Path, calls: int, scratch: Path) -> tuple[float, float]:
+    """Instructions per step inside the measured loop (callgrind), and those of them in the
+    dynamics (NAME_inverse_dynamics and the sincos it calls)."""
+    out = scratch / f"callgrind.{executable.name}"
     result = _run(["valgrind", "--tool=callgrind", "--collect-atstart=no", "--toggle-collect=run_steps",
-                   f"--callgrind-out-file={scratch / 'callgrind.controller'}", str(executable), "1", str(calls)])
+                   f"--callgrind-out-file={out}", str(executable), "1", str(calls)])
     match = re.search(r"Collected\s*:\s*(\d+)", result.stderr)
     if not match:
         raise RuntimeError(f"no callgrind summary in:\n{result.stderr[-2000:]}")
-    return int(match.group(1)) / calls
+    per_function = _run(["callgrind_annotate", "--inclusive=yes", str(out)]).stdout
+    dynamics = re.search(r"^\s*([\d,]+)\s.*wam7_inverse_dynamics", per_function, re.MULTILINE)
+    return int(match.group(1)) / calls, (int(dynamics.group(1).replace(",", "")) / calls if dynamics else float("nan"))
 
 
 def python_step(batches: int, calls: int) -> float:
@@ -167,12 +175,22 @@ def main(argv: list[str] | None = None) -> int:
         scratch_dir = Path(scratch)
         executable = build_step_harness(args.folder, scratch_dir)
         ns = c_step(executable, args.batches, args.calls)
-        instructions = float("nan") if args.skip_valgrind else c_step_instructions(executable, args.valgrind_calls,
-                                                                                   scratch_dir)
+        counts = {}
+        if not args.skip_valgrind:
+            for name, flags in (("", OPTIMISATION), ("baseline", BASELINE)):
+                program = executable if flags is OPTIMISATION else build_step_harness(args.folder, scratch_dir, flags)
+                counts[name] = c_step_instructions(program, args.valgrind_calls, scratch_dir)
+        instructions, dynamics = counts.get("", (float("nan"), float("nan")))
         python_ns = python_step(max(5, args.batches // 5), args.python_calls)
-        print(f"wam7 controller step (law + supervisor + inverse dynamics, double, {' '.join(OPTIMISATION)}):")
+        print(f"wam7 controller step (clock + supervisor + law + inverse dynamics + status, every default check on, "
+              f"double, {' '.join(OPTIMISATION)}):")
         print(f"  C:      {ns:8.1f} ns median (target <= {STEP_TARGETS['ns']:.0f}), "
-              f"{instructions:.0f} instructions (target <= {STEP_TARGETS['instructions']:.0f})")
+              f"{instructions:.0f} instructions (target <= {STEP_TARGETS['instructions']:.0f}; "
+              f"{dynamics:.0f} of them the dynamics)")
+        if "baseline" in counts:
+            baseline, baseline_dynamics = counts["baseline"]
+            print(f"  C, {' '.join(BASELINE)} (x86-64 baseline ISA): {baseline:.0f} instructions "
+                  f"({baseline_dynamics:.0f} of them the dynamics)")
         print(f"  Python: {python_ns:8.1f} ns median (wamrc.control reference + compiled linearisation), "
               f"{python_ns / ns:.0f}x the C step")
         if args.float_folder is not None:

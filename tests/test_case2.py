@@ -279,7 +279,11 @@ def test_rollout_reports_feedback_effort_and_limits(wam, generated):
     assert summary["u_hf"] == max(metrics["u_hf"])
     limits = result.info["limits"]
     assert set(limits) == {"position", "effort", "velocity"} and all(len(v) == 7 for v in limits.values())
-    assert limits == {"position": [0] * 7, "effort": [0] * 7, "velocity": [0] * 7}
+    assert limits["position"] == [0] * 7 and limits["effort"] == [0] * 7
+    # the thesis' trajectory A moves joint 2 at up to 1.885 rad/s, beyond its published 1.0472 rad/s (wam7.toml)
+    speed_limits = np.array([link.velocity for link in wam.links])
+    assert limits["velocity"] == (np.abs(result.qd) > speed_limits).sum(axis=0).tolist()
+    assert limits["velocity"][1] > 0 and sum(limits["velocity"]) == limits["velocity"][1]  # joint 2 only
 
 
 def _fake_results(jobs):

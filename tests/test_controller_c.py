@@ -1,11 +1,16 @@
-"""The generated C controller (NAME_controller.{h,c}): its C tests under gcc and clang with the
-strict flags and under -fsanitize=address,undefined; the replay of a recorded Case 2 run
-against the Python reference controllers, bit for bit; the same bits on AArch64 (qemu); builds
-for Cortex-M7 and from C++17; the real-time example; the Python binding's error reporting."""
+"""The generated C controller (NAME_controller.{h,c}): its C tests (tests/firmware/controller:
+every fault class in both directions, each reaction, the clock, the hold under load, the rate
+bound of a switch) under gcc and clang with the strict flags, under -fsanitize=address,undefined,
+on AArch64 (qemu) and against the float build; the replay of a recorded Case 2 run against the
+Python reference controllers, bit for bit, and the same with every default check on; the hold in
+the MuJoCo plant; the same bits on AArch64; builds for Cortex-M7 and from C++17; the real-time
+example and its gains; the safe defaults and the Python binding's error reporting."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
+import re
 import subprocess
 from pathlib import Path
 
@@ -13,16 +18,19 @@ import numpy as np
 import pytest
 
 from gen.emit import emit
-from gen.emit.controller import SAFE_DAMPING, TRANSFER_TIME
+from gen.emit.controller import (JITTER_MAX, REFERENCE_MARGIN_FRACTION, REPEAT_MAX, SAFE_DAMPING, SKIP_MAX,
+                                 TRACKING_FRACTION, TRANSFER_TIME, hold_gains)
 from gen.model import build_model
 from gen.robot import load
 from wamrc.control.computed_torque import ComputedTorque
-from wamrc.control.firmware import ERROR_CODES, RC, ControllerError, FirmwareController, thesis_config
-from wamrc.control.gains import THESIS_GAINS
+from wamrc.control.firmware import (CT, ERROR_CODES, FAULT_CODES, REACTION_CODES, RC, TIMING_CODES, ControllerError,
+                                    FirmwareController, thesis_config)
+from wamrc.control.gains import THESIS_GAINS, RepetitiveGains
 from wamrc.control.linearization import FeedbackLinearization, description_parameters
 from wamrc.control.repetitive import SAMPLE_TIME, THESIS_CUTOFF, THESIS_DELAY, JointSwitch, RepetitiveController
 from wamrc.dynamics.compiled import CompiledDynamics
 from wamrc.experiments.case2 import Experiment, run
+from wamrc.plant.simulator import Plant, PlantOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLER_TESTS = ROOT / "tests" / "firmware" / "controller"
@@ -43,7 +51,8 @@ def wam7_params(tmp_path_factory) -> Path:
 
 def build(compiler: str, flags: list[str], sources: list[Path], folder: Path, output: Path) -> Path:
     link = [] if "-c" in flags else ["-lm"]
-    command = [compiler, *STRICT, *flags, f"-I{folder}", f"-I{EXAMPLE}", "-o", str(output), *map(str, sources), *link]
+    command = [compiler, *STRICT, *flags, f"-I{folder}", f"-I{EXAMPLE}", f"-I{CONTROLLER_TESTS}", "-o", str(output),
+               *map(str, sources), *link]
     result = subprocess.run(command, capture_output=True, text=True)
     assert result.returncode == 0, " ".join(command) + "\n" + result.stderr
     return output
@@ -60,15 +69,34 @@ def folder_sources(folder: Path) -> list[Path]:
     return [folder / file for file in manifest["sources"]] + [folder / f"{manifest['name']}_controller.c"]
 
 
+def run_c_tests(command: list) -> str:
+    result = subprocess.run(command, capture_output=True, text=True, timeout=900)
+    assert result.returncode == 0 and result.stdout.strip().endswith(" 0 failed"), result.stdout + result.stderr
+    assert "runtime error" not in result.stderr and "AddressSanitizer" not in result.stderr, result.stderr
+    return result.stdout
+
+
 @pytest.mark.parametrize("compiler, flags", [
     ("gcc", ["-O2"]), ("clang", ["-O2"]), ("gcc", SANITIZERS), ("clang", SANITIZERS),
 ], ids=["gcc", "clang", "gcc-sanitizers", "clang-sanitizers"])
 def test_c_tests_pass(wam7, tmp_path, compiler, flags):
-    """Validation, saturation, supervisor, anti-windup and bumpless switching (test_controller.c)."""
-    program = build(compiler, flags, c_sources(wam7, CONTROLLER_TESTS / "test_controller.c"), wam7, tmp_path / "t")
-    result = subprocess.run([program], capture_output=True, text=True)
-    assert result.returncode == 0 and result.stdout.strip().endswith(" 0 failed"), result.stdout + result.stderr
-    assert "runtime error" not in result.stderr and "AddressSanitizer" not in result.stderr, result.stderr
+    """Validation, every fault class and reaction, the clock, saturation, the hold under load, the
+    rate bound of a switch, anti-windup (test_controller.c)."""
+    run_c_tests([build(compiler, flags, c_sources(wam7, CONTROLLER_TESTS / "test_controller.c"), wam7, tmp_path / "t")])
+
+
+def test_c_tests_pass_against_the_float_build(wam7, wam7_float, tmp_path):
+    """The same C tests on the single-precision controller (float dynamics, the arm still double)."""
+    sources = [CONTROLLER_TESTS / "test_controller.c", wam7_float / "wam7_float_controller.c",
+               wam7_float / "wam7_float_dynamics.c", wam7 / "wam7_dynamics.c", EXAMPLE / "model_plant.c"]
+    run_c_tests([build("gcc", ["-O2", "-DFLOAT_BUILD", f"-I{wam7_float}"], sources, wam7, tmp_path / "t")])
+
+
+def test_c_tests_pass_on_aarch64(wam7, tmp_path):
+    """The same C tests cross-compiled for AArch64 Linux, run under qemu-aarch64."""
+    program = build("aarch64-linux-gnu-gcc", ["-O2", "-static"], c_sources(wam7, CONTROLLER_TESTS / "test_controller.c"),
+                    wam7, tmp_path / "t")
+    run_c_tests(["qemu-aarch64", program])
 
 
 def replay(seconds: float) -> None:
@@ -124,6 +152,84 @@ def test_run_time_parameter_controller_equals_the_reference_on_random_signals(wa
         np.testing.assert_array_equal(tau, linearization.torque(q, qd, nu))
 
 
+def test_with_every_default_check_on_the_controller_is_still_the_reference_law(wam7_params):
+    """3000 samples of RC on joints 2 and 5 near a reference within every default limit (the
+    range less its margin, OpenRAVE's velocities, the tracking bounds; the thesis has no
+    saturation): the supervisor checks every sample, finds nothing, every sample is on time, and
+    nu and tau are the Python reference's bit for bit."""
+    robot = load("wam7")
+    parameters = description_parameters(robot, "D1")
+    controller = FirmwareController.load(wam7_params)
+    mask = np.array([0, 1, 0, 0, 1, 0, 0], dtype=bool)
+    repetitive = RepetitiveController(THESIS_GAINS, robot.ndof)
+    controller.init(thesis_config(controller, ComputedTorque(), repetitive, mask, parameters, supervised=True))
+    config = controller.state.config
+    assert all(np.isfinite(config.velocity_max)) and all(np.isfinite(config.tracking_max))
+    reference = JointSwitch(repetitive, ComputedTorque(), mask)
+    linearization = FeedbackLinearization(CompiledDynamics.load(wam7_params), parameters)
+    low = np.array(config.position_min) + np.array(config.reference_margin)
+    high = np.array(config.position_max) - np.array(config.reference_margin)
+    rng = np.random.default_rng(11)
+    for _ in range(3000):
+        r = rng.uniform(low, high)
+        q = np.clip(r + rng.uniform(-0.9, 0.9) * np.array(config.tracking_max), config.position_min, config.position_max)
+        qd, rd = rng.uniform(-0.9, 0.9, (2, robot.ndof)) * np.array(config.velocity_max)
+        rdd = rng.uniform(-5.0, 5.0, robot.ndof)
+        nu = reference.step(r, rd, rdd, q, qd)
+        tau, status = controller.step(q, qd, r, rd, rdd)
+        assert status.fault == 0 and status.timing in (TIMING_CODES["FIRST"], TIMING_CODES["ON_TIME"])
+        np.testing.assert_array_equal(np.array(status.nu), nu)
+        np.testing.assert_array_equal(tau, linearization.torque(q, qd, nu))
+    assert status.timing_counts[TIMING_CODES["ON_TIME"]] == 2999
+
+
+def hold_in_mujoco(load_torque: float, reaction: str, seconds: float) -> tuple[float, float]:
+    """The C controller (every default on, RC on joint 2 tracking 0.15 rad at 1 Hz) stepped on the
+    MuJoCo plant of the robot file (10 plant steps a sample, no joint stops); at 2 s joint 2's
+    reference jumps out of range (REFERENCE fault) and `load_torque` acts on joint 2 from then on.
+    Returns max |q_2 - q_2 at the fault| and |qd_2| at the end."""
+    robot = load("wam7")
+    controller = FirmwareController.load("wam7")
+    config = controller.default_config()
+    config.mode[1] = RC
+    config.reaction[FAULT_CODES["REFERENCE"]] = REACTION_CODES[reaction]
+    controller.init(config)
+    plant = Plant(robot, PlantOptions(joint_limits=False))
+    pose = np.array([0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 0.0])
+    plant.reset(pose, np.eye(robot.ndof)[1] * 0.15 * 2 * np.pi)
+    steps = round(SAMPLE_TIME / plant.timestep)
+    held, drift = None, 0.0
+    for k in range(round(seconds / SAMPLE_TIME)):
+        t = k * SAMPLE_TIME
+        r, rd, rdd = pose.copy(), np.zeros(robot.ndof), np.zeros(robot.ndof)
+        r[1] += 0.15 * np.sin(2 * np.pi * t)
+        rd[1], rdd[1] = 0.15 * 2 * np.pi * np.cos(2 * np.pi * t), -0.15 * (2 * np.pi) ** 2 * np.sin(2 * np.pi * t)
+        if t >= 2.0:
+            r[1] = 3.0
+        q = plant.q.copy()
+        tau, status = controller.step(q, plant.qd.copy(), r, rd, rdd)
+        if k == 2000:
+            assert status.fault == FAULT_CODES["REFERENCE"] and status.reaction == REACTION_CODES[reaction]
+            held = q[1]
+        else:
+            assert status.fault == (0 if k < 2000 else FAULT_CODES["REFERENCE"])
+        if held is not None:
+            drift = max(drift, abs(q[1] - held))
+        plant.step(tau + np.eye(robot.ndof)[1] * (load_torque if t >= 2.0 else 0.0), steps)
+    return drift, abs(plant.qd[1])
+
+
+@pytest.mark.parametrize("load_torque", [10.0, -10.0])
+def test_hold_keeps_joint_2_within_0_05_rad_under_10_N_m_in_mujoco(load_torque):
+    """The HOLD reaction against an independent plant (MuJoCo's dynamics of the robot file): the
+    fault at full speed (0.94 rad/s), then 35 s under the load: within 0.05 rad, at rest; the
+    former safe law (DAMP) lets the same load drive joint 2 away."""
+    drift, speed = hold_in_mujoco(load_torque, "HOLD", 37.0)
+    assert drift <= 0.05 and speed < 1e-3
+    drift, speed = hold_in_mujoco(load_torque, "DAMP", 7.0)
+    assert drift > 1.0 and speed > 0.5
+
+
 def test_drive_model_controller_linearises_with_the_rotor_inertias(tmp_path):
     """python -m gen wam7 --drives --runtime-parameters: the controller's p holds the standard
     and the drive parameters (its default: the robot file's) and its torque is the drive model's
@@ -152,6 +258,8 @@ def test_drive_model_controller_linearises_with_the_rotor_inertias(tmp_path):
 
 
 def test_defaults_are_the_thesis_and_the_robot_file(wam7_params):
+    """The thesis' gains and every safety default from the robot file (velocity: OpenRAVE's WAM,
+    gen/robots/wam7.toml) or from a rule on it (tracking and reference margin from the range)."""
     robot = load("wam7")
     controller = FirmwareController.load(wam7_params)
     config = controller.default_config()
@@ -161,10 +269,46 @@ def test_defaults_are_the_thesis_and_the_robot_file(wam7_params):
     assert list(config.effort) == [link.effort for link in robot.links]
     assert list(config.position_min) == [link.limits[0] for link in robot.links]
     assert list(config.position_max) == [link.limits[1] for link in robot.links]
-    assert list(config.velocity_max) == [np.inf] * 7 and list(config.tracking_max) == [np.inf] * 7
+    assert list(config.velocity_max) == [1.5708, 1.0472, 2.0944, 2.0944, 4.1888, 4.1888, 1.0472]
+    spans = [link.limits[1] - link.limits[0] for link in robot.links]
+    assert list(config.tracking_max) == [TRACKING_FRACTION * span for span in spans]
+    assert list(config.reference_margin) == [REFERENCE_MARGIN_FRACTION * span for span in spans]
+    assert list(config.hold_kp) == [hold_gains()[0]] * 7 and list(config.hold_kd) == [hold_gains()[1]] * 7
+    assert list(config.reaction) == [REACTION_CODES["NONE"], REACTION_CODES["BRAKE"]] + [REACTION_CODES["HOLD"]] * 6
+    assert (config.jitter_max, config.skip_max, config.repeat_max) == (JITTER_MAX, SKIP_MAX, REPEAT_MAX)
     assert config.safe_damping == SAFE_DAMPING and config.transfer_time == TRANSFER_TIME
     assert list(config.p) == robot.standard_parameters()
     assert controller.delay_samples(SAMPLE_TIME, THESIS_DELAY) == 984
+    controller.init(config)
+    assert controller.period == 1_000_000
+
+
+def test_a_limit_the_robot_file_does_not_give_is_an_init_error_until_set_or_unlimited():
+    """ur5.toml has no joint velocities: its default velocity_max is NaN (not configured) and init
+    refuses it, naming the field; a value, or NAME_UNLIMITED (inf), is accepted."""
+    controller = FirmwareController.load("ur5")
+    config = controller.default_config()
+    assert all(np.isnan(config.velocity_max))
+    with pytest.raises(ControllerError, match="velocity_max must be positive; NaN means not configured") as error:
+        controller.init(config)
+    assert error.value.code == ERROR_CODES["EVELOCITY"]
+    config.velocity_max[:] = [np.inf] * 6
+    controller.init(config)
+    config.velocity_max[:] = [3.0] * 6
+    controller.init(config)
+
+
+def test_hold_gains_keep_a_gain_margin_of_2_in_the_loops_as_built():
+    """The HOLD PD (nu = KP (q_hold - q) - KD qd on the linearised joint q'' = nu) sampled at 1 kHz
+    and 500 Hz with one sample of latency and the backward-difference velocity: the explicit
+    4-state loop (q, qd, q[k-1], u[k-1]) is stable with the gains and with twice the gains."""
+    kp, kd = hold_gains()
+    for sample_time in (1e-3, 2e-3):
+        for factor in (1.0, 2.0):
+            a = np.array([[1.0, sample_time, 0.0, sample_time**2 / 2], [0.0, 1.0, 0.0, sample_time],
+                          [1.0, 0.0, 0.0, 0.0],
+                          [-factor * (kp + kd / sample_time), 0.0, factor * kd / sample_time, 0.0]])
+            assert np.abs(np.linalg.eigvals(a)).max() < 0.99, (sample_time, factor)
 
 
 def test_bad_configuration_is_an_error_code_with_a_message(wam7_params):
@@ -213,8 +357,8 @@ def test_the_header_links_from_cplusplus17(wam7, tmp_path):
         "    std::vector<double> line(WAM7_CONTROLLER_DELAY_LINE_LENGTH(WAM7_CONTROLLER_DEFAULT_DELAY_SAMPLES));\n"
         "    wam7_controller_default_config(&config);\n"
         "    if (wam7_controller_init(&controller, &config, line.data(), line.size()) != WAM7_CONTROLLER_OK) return 1;\n"
-        "    double q[WAM7_NDOF] = {}, zero[WAM7_NDOF] = {}, tau[WAM7_NDOF];\n"
-        "    int fault = wam7_controller_step(&controller, q, zero, q, zero, zero, tau, nullptr);\n"
+        "    double q[WAM7_NDOF] = {0, 0.75, 0, 1.5, 0, 0.9, 0}, zero[WAM7_NDOF] = {}, tau[WAM7_NDOF];\n"
+        "    int fault = wam7_controller_step(&controller, 0, q, zero, q, zero, zero, tau, nullptr);\n"
         '    std::printf("%d %s\\n", fault, wam7_controller_strerror(WAM7_CONTROLLER_EMODE));\n}\n')
     strict = ["-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", f"-I{wam7}"]
     objects = []
@@ -228,18 +372,62 @@ def test_the_header_links_from_cplusplus17(wam7, tmp_path):
     assert printed == "0 mode must be WAM7_CT (0) or WAM7_RC (1)\n"
 
 
-def test_realtime_example_runs_for_one_second(wam7, tmp_path):
-    """The example's Makefile builds it; 1 s at 1 kHz and 500 Hz reports latency and deadlines
-    (numbers not judged: this is a shared machine)."""
-    result = subprocess.run(["make", "-C", EXAMPLE, f"GENERATED={wam7}", f"BUILD={tmp_path}"], capture_output=True,
+@pytest.fixture(scope="module")
+def realtime(wam7, tmp_path_factory) -> Path:
+    """The real-time example, built by its Makefile."""
+    build_dir = tmp_path_factory.mktemp("realtime")
+    result = subprocess.run(["make", "-C", EXAMPLE, f"GENERATED={wam7}", f"BUILD={build_dir}"], capture_output=True,
                             text=True)
     assert result.returncode == 0, result.stdout + result.stderr
-    result = subprocess.run([tmp_path / "realtime", "1"], capture_output=True, text=True, timeout=60)
+    return build_dir / "realtime"
+
+
+def realtime_lines(program: Path, *arguments: str) -> list[str]:
+    result = subprocess.run([program, *arguments], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    return result.stdout.splitlines()
+
+
+def test_realtime_example_runs_for_one_second_at_1_khz_and_500_hz(realtime):
+    """On the real clock (numbers not judged: a shared machine, maybe without SCHED_FIFO, whose
+    refusal is a message, not a failure): one line per rate with its own gains, latency, overruns,
+    timing codes and watchdogs."""
+    result = subprocess.run([realtime, "1"], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert [line.split()[0] for line in lines] == ["1000", "500"]
     for line, ticks in zip(lines, (1000, 500)):
-        assert f"{ticks} ticks, latency p50" in line and "missed deadlines" in line
+        assert f"{ticks} ticks, gains" in line and "latency p50" in line and "overruns" in line and "watchdog" in line
+    for line in result.stderr.splitlines():
+        assert line.startswith("realtime: ") and "not permitted" in line, line
+
+
+def timing_counts(line: str) -> dict[str, int]:
+    counts = re.search(r"timing: ([\d ]+) \(", line).group(1).split()
+    return dict(zip(TIMING_CODES, map(int, counts)))
+
+
+def test_realtime_example_on_a_simulated_clock_tracks_holds_and_fills(realtime):
+    """-n, the simulated clock (the same every run): 5 s at each rate with the as-built gains of
+    gains.h for that rate track without a fault; a reference out of range at 1.5 s is a REFERENCE
+    fault whose HOLD torque is sent to the end, the arm within 0.05 rad; a 3-period stall is one
+    overrun of 3 skipped periods, which the controller fills (SKIPPED, no fault); a 6-period stall
+    trips both watchdogs and is a TIMING fault."""
+    for line, rate in zip(realtime_lines(realtime, "-n", "5"), ("1000", "500")):
+        assert line.split()[0] == rate and "no fault" in line, line
+        assert float(re.search(r"max \|e_2\| over the last second (\S+) rad", line).group(1)) < 1e-4, line
+        assert timing_counts(line)["ON_TIME"] == int(rate) * 5 - 1
+    for line in realtime_lines(realtime, "-n", "-f", "1.5", "5"):
+        fault = re.search(r"fault at tick (\d+): a reference .* \(joint 2\) -> HOLD, its torque sent for (\d+) ticks, "
+                          r"brake not requested; max \|q_2 - q_2 at the fault\| (\S+) rad", line)
+        assert fault is not None, line
+        tick, sent, excursion = int(fault.group(1)), int(fault.group(2)), float(fault.group(3))
+        assert tick + sent == (5000 if line.split()[0] == "1000" else 2500) and excursion <= 0.05
+    line = realtime_lines(realtime, "-n", "-s", "0.5", "3", "1000")[0]
+    assert "1 overruns, 3 periods skipped" in line and "no fault" in line and timing_counts(line)["SKIPPED"] == 1
+    assert "watchdog 0; drives' watchdog 0" in line
+    line = realtime_lines(realtime, "-n", "-s", "0.5", "-S", "6", "3", "500")[0]
+    assert "watchdog 1; drives' watchdog 1;" in line and "fault at tick" in line and "the clock went back" in line
 
 
 @pytest.fixture(scope="module")
@@ -284,3 +472,40 @@ def test_float_controller_tracks_like_the_double_one(wam7_float, wam7):
         worst, largest = max(worst, np.abs(tau_f - tau_d).max()), max(largest, np.abs(tau_d).max())
     assert single.status.fault == double.status.fault == 0
     assert worst <= 1e-4 * largest
+
+
+def design_gains_module():
+    """examples/realtime/design_gains.py, which writes examples/realtime/gains.h."""
+    spec = importlib.util.spec_from_file_location("design_gains", EXAMPLE / "design_gains.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def committed_gains() -> dict[float, tuple[float, ...]]:
+    rows = re.findall(r"\{(\d+\.\d), ([^,]+), ([^,]+), ([^,]+), ([^}]+)\}", (EXAMPLE / "gains.h").read_text())
+    return {float(row[0]): tuple(float(value) for value in row[1:]) for row in rows}
+
+
+def test_realtime_gains_are_the_as_built_design_for_each_rate_and_stable_as_rounded():
+    """gains.h's 500 Hz row is what design_gains.py designs now (the as-built design for one sample
+    of latency and a differenced velocity at Ts = 2 ms); every row, as rounded to 7 digits, is
+    stable in its own loop as built (wamrc.design.stability) and keeps the design's gain margin of 2,
+    which is its active constraint: with twice the gains the loop is on the stability boundary, to
+    within the rounding (radius 1 + 2e-9)."""
+    from wamrc.design.stability import sampled_check
+
+    module = design_gains_module()
+    gains = committed_gains()
+    assert sorted(gains) == [500.0, 1000.0]
+    assert gains[500.0] == module.designed(500.0)
+    for rate, (kp, kd, krc, delay) in gains.items():
+        loop, implementation = module.loop_as_built(rate)
+        assert abs(delay - loop.delay) <= 1e-6 * loop.delay
+        assert sampled_check(RepetitiveGains(kp, kd, krc), loop, implementation).radius < 1.0 - 1e-4
+        assert sampled_check(RepetitiveGains(kp, kd, krc).scaled(2.0), loop, implementation).radius < 1.0 + 1e-8
+
+
+@pytest.mark.slow
+def test_realtime_gains_header_is_what_design_gains_writes():
+    assert (EXAMPLE / "gains.h").read_text() == design_gains_module().header_text()

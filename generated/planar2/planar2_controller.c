@@ -233,9 +233,11 @@ void planar2_controller_reset(planar2_controller *controller)
         controller->x_rc[i] = 0.0;
         controller->hold[i] = 0.0;
         controller->transfer[i] = 0;
+        controller->offset[i] = 0.0;
         controller->config.mode[i] = controller->pending_mode[i];
     }
     controller->delay_index = 0;
+    controller->last_scale = 1.0;
     controller->switching = 0;
     controller->transferring = 0;
     controller->started = 0;
@@ -535,25 +537,76 @@ static void fill_skipped(planar2_controller *controller, int samples)
     }
 }
 
-/* Apply the modes set_mode requested; a joint that switches starts its transfer. */
-static void switch_modes(planar2_controller *controller)
+/* nu_i of the law `mode` (eq. 128 or eq. 140, in the reference's operation order) */
+static double law(const planar2_controller_config *c, int mode, int i, double x_rc, double e, double ed,
+                  double rdd)
 {
+    if (mode == PLANAR2_RC) {
+        const double y_rc = x_rc + e;
+        return -c->rc_kp[i] * e - c->rc_kd[i] * ed + c->rc_krc[i] * y_rc;
+    }
+    return rdd + c->ct_kd[i] * ed + c->ct_kp[i] * e;
+}
+
+/* M^_ii(q), the linearisation's inertia seen by joint i: tau(nu = unit i) - tau(nu = 0) at qd = 0. */
+static double inertia(const planar2_controller *controller, const double *q, int i)
+{
+    double zero[N], unit[N], tau[N], gravity[N];
+    int j;
+    for (j = 0; j < N; j++) {
+        zero[j] = unit[j] = 0.0;
+    }
+    unit[i] = 1.0;
+    planar2_inverse_dynamics(q, zero, unit, tau);
+    planar2_inverse_dynamics(q, zero, zero, gravity);
+    (void)controller;
+    return tau[i] - gravity[i];
+}
+
+/* Step 4 of the header at the switch: the joints set_mode changed take their new law, starting
+ * from the old law's applied nu (offset_i = s nu_old,i - nu_new,i, s the last torque scale), the
+ * offset to decay by rate_i / (2 M^_ii(q)) per sample. */
+static void switch_modes(planar2_controller *controller, const double *q, const double *qd, const double *r,
+                         const double *rd, const double *rdd)
+{
+    planar2_controller_config *c = &controller->config;
     int i;
     for (i = 0; i < N; i++) {
-        if (controller->pending_mode[i] != controller->config.mode[i]) {
-            controller->config.mode[i] = controller->pending_mode[i];
-            if (controller->started && isfinite(controller->rate[i]) && !controller->transfer[i]) {
+        if (controller->pending_mode[i] != c->mode[i]) {
+            const double e = r[i] - q[i], ed = rd[i] - qd[i];
+            const double old = law(c, c->mode[i], i, controller->x_rc[i], e, ed, rdd[i]) + controller->offset[i];
+            c->mode[i] = controller->pending_mode[i];
+            if (controller->started && isfinite(controller->rate[i])) {
+                controller->offset[i] = controller->last_scale * old - law(c, c->mode[i], i, controller->x_rc[i], e, ed, rdd[i]);
+                controller->decay[i] = controller->rate[i] / (2.0 * inertia(controller, q, i));
+                controller->transferring += !controller->transfer[i];
                 controller->transfer[i] = 1;
-                controller->transferring++;
             }
         }
     }
     controller->switching = 0;
 }
 
-/* Step 4 of the header: |tau_i - last_tau_i| <= rate_i for the joints in transfer (limited[i] = 1,
- * no learning: y[i] = x_rc); when `advance`, a joint the bound did not have to limit ends its transfer. */
-static void limit_rate(planar2_controller *controller, int advance, double *tau, double *y, int *limited)
+/* Step 4 during the transfer, on nu: nu_i += offset_i (the joint learns nothing: y_i = x_rc,i); on an
+ * advancing sample the offset moves toward 0 by at most decay_i. */
+static void add_offsets(planar2_controller *controller, int advance, double *nu, double *y)
+{
+    int i;
+    for (i = 0; i < N; i++) {
+        if (controller->transfer[i]) {
+            const double offset = controller->offset[i], decay = controller->decay[i];
+            nu[i] = nu[i] + offset;
+            y[i] = controller->x_rc[i];
+            if (advance) {
+                controller->offset[i] = offset > decay ? offset - decay : offset < -decay ? offset + decay : 0.0;
+            }
+        }
+    }
+}
+
+/* Step 4 during the transfer, on tau: |tau_i - last_tau_i| <= rate_i (limited[i] = 1 where the bound
+ * acted). On an advancing sample a transfer whose offset is spent ends where the bound did not act. */
+static void limit_rate(planar2_controller *controller, int advance, double *tau, int *limited)
 {
     int i;
     for (i = 0; i < N; i++) {
@@ -562,8 +615,7 @@ static void limit_rate(planar2_controller *controller, int advance, double *tau,
         limited[i] = controller->transfer[i] && (tau[i] < low || tau[i] > high);
         if (limited[i]) {
             tau[i] = tau[i] < low ? low : high;
-            y[i] = controller->x_rc[i];
-        } else if (controller->transfer[i] && advance) {
+        } else if (controller->transfer[i] && advance && controller->offset[i] == 0.0) {
             controller->transfer[i] = 0;
             controller->transferring--;
         }
@@ -615,23 +667,19 @@ int planar2_controller_step(planar2_controller *controller, int64_t time, const 
         }
     }
     if (controller->state == PLANAR2_STATE_RUN) {
-        if (advance && controller->switching) {
-            switch_modes(controller);
-        }
         if (advance > 1) {
             fill_skipped(controller, advance - 1);
         }
+        if (advance && controller->switching) {
+            switch_modes(controller, q, qd, r, rd, rdd);
+        }
         for (i = 0; i < N; i++) {
-            /* eq. 128 and eq. 140 in the reference's operation order */
             const double e = r[i] - q[i];
-            const double ed = rd[i] - qd[i];
-            if (c->mode[i] == PLANAR2_RC) {
-                y_rc[i] = controller->x_rc[i] + e;
-                nu[i] = -c->rc_kp[i] * e - c->rc_kd[i] * ed + c->rc_krc[i] * y_rc[i];
-            } else {
-                y_rc[i] = controller->x_rc[i];
-                nu[i] = rdd[i] + c->ct_kd[i] * ed + c->ct_kp[i] * e;
-            }
+            y_rc[i] = c->mode[i] == PLANAR2_RC ? controller->x_rc[i] + e : controller->x_rc[i];
+            nu[i] = law(c, c->mode[i], i, controller->x_rc[i], e, rd[i] - qd[i], rdd[i]);
+        }
+        if (controller->transferring) {
+            add_offsets(controller, advance, nu, y_rc);
         }
         linearise(controller, q, qd, nu, tau);
         if (beyond_torque(controller->torque, tau)) {
@@ -653,11 +701,12 @@ int planar2_controller_step(planar2_controller *controller, int64_t time, const 
     }
     if (controller->state == PLANAR2_STATE_RUN) {
         if (controller->transferring) {
-            limit_rate(controller, advance, tau, y_rc, limited);
+            limit_rate(controller, advance, tau, limited);
             slowed = 1;
         }
         if (advance) {
             advance_memory(controller, y_rc);
+            controller->last_scale = scale;
         }
     } else {
         react(controller, q, qd, nu, tau, &scale, saturated);

@@ -57,7 +57,7 @@
  * STATE MACHINE (status.state):
  *     RUN --(a fault is detected: step 1)--> FAULT (that sample: the fault, its joint and value
  *     latch, the reaction config.reaction[fault] is chosen, q_hold = q) --> SAFE (the reaction
- *     runs every sample) --(ur5_controller_reset)--> RUN (RC memory cleared)
+ *     runs every sample) --(ur5_controller_reset)--> RUN (RC memory cleared, clock restarted)
  * Reactions (status.reaction):
  *     HOLD   computed torque around the position at the fault: nu = hold_kp (q_hold - q) - hold_kd qd, tau = M^ nu + V^ + G^
  *     DAMP   gravity compensation plus damping: tau = M^ (-safe_damping qd) + G^
@@ -81,12 +81,17 @@
  *     alone exceeds effort_i is then clipped. The reactions are saturated the same way (b = V^ + G^
  *     for HOLD, G^ for DAMP).
  *  4. BUMPLESS TRANSFER: ur5_controller_set_mode changes a joint's law at the next advancing
- *     sample; from then on, until the new law's torque is within one bound of the last one, the
- *     joint's torque moves by at most rate_i = effort_i Ts / transfer_time per sample
- *     (status.rate_limited[i]): no sample after a switch changes tau_i by more than rate_i,
- *     whatever the error at the switch (transfer_time = 0, or an unlimited effort: abrupt).
+ *     sample, bounded in rate: no sample of the transfer changes tau_i by more than
+ *         rate_i = effort_i Ts / transfer_time   [N m per sample]
+ *     whatever the error at the switch. At the switch the new law starts from the old one's applied
+ *     acceleration (an offset b_i = s nu_old,i - nu_new,i on nu_i, s the last torque scale), and b_i
+ *     decays linearly by rate_i / (2 M^_ii(q)) per sample: half the bound, the other half left to the
+ *     law's own motion; a torque that would still move by more than rate_i is held to it
+ *     (status.rate_limited[i]). The transfer ends on the first sample with b_i = 0 at which the bound
+ *     did not act, after about 2 |b_i| M^_ii / rate_i samples: long after a large error under a stiff
+ *     law. transfer_time = 0, or an unlimited effort: abrupt switch.
  *  5. RC ANTI-WINDUP (anti_windup = 1): while the torque is scaled (s < 1), no joint's repetitive
- *     memory learns the error, nor does a joint whose torque the transfer limits: the ring buffer
+ *     memory learns the error, nor does a joint in its transfer: the ring buffer
  *     stores x_rc,i instead of y_rc,i = x_rc,i + e_i, so the memory recirculates (through the
  *     filter) what it held one period earlier. A joint under CT never learns (its RC memory is idle,
  *     held the same way), so it switches to RC without a wound-up memory.
@@ -241,6 +246,9 @@ typedef struct {
     double torque[UR5_NDOF]; /* |tau| <= torque, the saturation */
     double x_rc[UR5_NDOF]; /* RC filter state (eq. 138) */
     double last_tau[UR5_NDOF]; /* the torque of the last advancing sample */
+    double offset[UR5_NDOF]; /* the transfer's offset on nu_i [rad/s^2] */
+    double decay[UR5_NDOF]; /* its decay per sample, rate_i / (2 M^_ii(q)) at the switch */
+    double last_scale; /* the torque scale s of the last advancing sample */
     double hold[UR5_NDOF]; /* the position held by the HOLD reaction */
     int64_t period; /* Ts [ns] */
     int64_t tolerance; /* jitter_max Ts [ns] */
@@ -250,7 +258,7 @@ typedef struct {
     int delay_index; /* ring-buffer position */
     int pending_mode[UR5_NDOF]; /* mode requested by set_mode, applied at the next advancing sample */
     int switching; /* 1: some pending_mode differs from config.mode */
-    int transfer[UR5_NDOF]; /* 1 while joint i's torque ramps after a switch */
+    int transfer[UR5_NDOF]; /* 1 while joint i is in its transfer after a switch */
     int transferring; /* number of joints in transfer */
     int started; /* 1 once a sample was accepted */
     int repeats; /* consecutive samples that did not advance the clock */
@@ -285,7 +293,8 @@ int ur5_controller_step(ur5_controller *controller, int64_t time, const double *
 int ur5_controller_set_mode(ur5_controller *controller, int joint, int mode);
 
 /* Back to RUN: fault, reaction and brake request cleared, RC memory and transfers zeroed, a mode
- * requested by set_mode applied; the configuration and the clock are kept. */
+ * requested by set_mode applied at once, the clock restarted (the next sample is FIRST); the
+ * configuration is kept. The law resumes at its own torque (no transfer). */
 void ur5_controller_reset(ur5_controller *controller);
 
 /* 1 if the last advancing sample is more than `periods` periods before `now` [ns] (the loop has not
