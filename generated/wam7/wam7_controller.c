@@ -456,16 +456,13 @@ static int beyond_torque(const double *torque, const double *tau)
 }
 
 /* The reaction of the header's state machine for this sample (state SAFE): nu, tau (saturated),
- * *scale and saturated[]; a non-finite q, qd or torque turns it into BRAKE. */
+ * *scale and saturated[]; a non-finite torque (which a non-finite q or qd gives) turns it into BRAKE. */
 static void react(wam7_controller *controller, const double *q, const double *qd, double *nu,
                   double *tau, double *scale, int *saturated)
 {
     const wam7_controller_config *c = &controller->config;
     double bias[N];
     int i;
-    if (controller->reaction != WAM7_REACTION_BRAKE && (!all_finite(q, N) || !all_finite(qd, N))) {
-        controller->reaction = WAM7_REACTION_BRAKE;
-    }
     if (controller->reaction == WAM7_REACTION_HOLD) {
         for (i = 0; i < N; i++) {
             nu[i] = c->hold_kp[i] * (controller->hold[i] - q[i]) - c->hold_kd[i] * qd[i];

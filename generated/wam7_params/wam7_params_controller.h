@@ -37,7 +37,8 @@
  * HOLD KP = 900, KD = 60 (critically damped at 30 rad/s: gen.emit.controller.HOLD_NATURAL_FREQUENCY);
  * safe_damping = 10 1/s; transfer_time = 0.05 s; jitter_max = 0.25; skip_max = 4; repeat_max = 2;
  * reaction: BRAKE for NONFINITE_SENSOR (always), HOLD for every other fault; p = the robot
- * file's parameters. With every limit WAM7_PARAMS_UNLIMITED the loop is exactly the thesis' law.
+ * file's parameters.
+ * With every limit WAM7_PARAMS_UNLIMITED the loop is exactly the thesis' law.
  *
  * TIME. wam7_params_controller_step takes the sample's timestamp [ns] on a monotonic clock (when the
  * sensors were read; an I/O stage that counts ticks passes tick x wam7_params_controller_period(c)).
@@ -64,8 +65,8 @@
  *     HOLD   computed torque around the position at the fault: nu = hold_kp (q_hold - q) - hold_kd qd, tau = M^ nu + V^ + G^
  *     DAMP   gravity compensation plus damping: tau = M^ (-safe_damping qd) + G^
  *     BRAKE  zero torque and status.brake = 1
- * HOLD and DAMP need q and qd: a non-finite q or qd, or a non-finite reaction torque, turns any
- * reaction into BRAKE until reset (non-finite sensor data always requests the brake). The integrator
+ * HOLD and DAMP need q and qd: a non-finite reaction torque, which a non-finite q or qd gives, turns
+ * the reaction into BRAKE until reset (non-finite sensor data always requests the brake). The integrator
  * wires status.brake (or wam7_params_controller_brake(c)) to the brakes or the drives' enable line.
  *
  * Every sample, wam7_params_controller_step:

@@ -267,6 +267,8 @@ typedef struct {
     double value;  /* the offending value, or for TIME_INPUT the periods after the last sample */
     int fault, reaction;
     int setting;   /* 0: defaults; 1: reaction[fault] = DAMP; 2: = BRAKE; 3: velocity_max[joint] unlimited */
+    double follow; /* for a position case: r[joint] (within the range less its margin, near q, so that
+                    * only the position bound is beyond), NaN: r unchanged */
 } fault_case;
 
 /* One fault class in one direction: a good sample, then the case's sample: the fault, joint,
@@ -290,6 +292,9 @@ static void run_fault_case(const fault_case *f)
     CHECK(CTL(step)(&controller, time, q, qd, r, rd, rdd, tau, &status) == K(FAULT_NONE));
     if (f->input == SENSOR) {
         (f->what == 0 ? q : qd)[f->joint] = (real)f->value;
+        if (!isnan(f->follow)) {
+            r[f->joint] = (real)f->follow;
+        }
     } else if (f->input == REFERENCE_INPUT) {
         (f->what == 0 ? r : f->what == 1 ? rd : rdd)[f->joint] = (real)f->value;
     }
@@ -346,40 +351,43 @@ static void test_every_fault_class_in_both_directions(void)
     CTL(default_config)(&d);
     {
         const fault_case cases[] = {
-            {"position above position_max", SENSOR, 3, 0, d.position_max[3] + 0.01, K(FAULT_POSITION), K(REACTION_HOLD), 0},
-            {"position below position_min", SENSOR, 3, 0, d.position_min[3] - 0.01, K(FAULT_POSITION), K(REACTION_HOLD), 0},
-            {"position, DAMP", SENSOR, 3, 0, d.position_max[3] + 0.01, K(FAULT_POSITION), K(REACTION_DAMP), 1},
-            {"velocity above +velocity_max", SENSOR, 4, 1, d.velocity_max[4] + 0.1, K(FAULT_VELOCITY), K(REACTION_HOLD), 0},
-            {"velocity below -velocity_max", SENSOR, 4, 1, -d.velocity_max[4] - 0.1, K(FAULT_VELOCITY), K(REACTION_HOLD), 0},
-            {"velocity, BRAKE", SENSOR, 4, 1, d.velocity_max[4] + 0.1, K(FAULT_VELOCITY), K(REACTION_BRAKE), 2},
+            {"position above position_max", SENSOR, 3, 0, d.position_max[3] + 0.01, K(FAULT_POSITION), K(REACTION_HOLD), 0,
+             d.position_max[3] - d.reference_margin[3] - 0.001},
+            {"position below position_min", SENSOR, 3, 0, d.position_min[3] - 0.01, K(FAULT_POSITION), K(REACTION_HOLD), 0,
+             d.position_min[3] + d.reference_margin[3] + 0.001},
+            {"position, DAMP", SENSOR, 3, 0, d.position_max[3] + 0.01, K(FAULT_POSITION), K(REACTION_DAMP), 1,
+             d.position_max[3] - d.reference_margin[3] - 0.001},
+            {"velocity above +velocity_max", SENSOR, 4, 1, d.velocity_max[4] + 0.1, K(FAULT_VELOCITY), K(REACTION_HOLD), 0, NAN},
+            {"velocity below -velocity_max", SENSOR, 4, 1, -d.velocity_max[4] - 0.1, K(FAULT_VELOCITY), K(REACTION_HOLD), 0, NAN},
+            {"velocity, BRAKE", SENSOR, 4, 1, d.velocity_max[4] + 0.1, K(FAULT_VELOCITY), K(REACTION_BRAKE), 2, NAN},
             {"tracking error above +tracking_max", REFERENCE_INPUT, 5, 0, pose[5] + d.tracking_max[5] + 0.01,
-             K(FAULT_TRACKING), K(REACTION_HOLD), 0},
+             K(FAULT_TRACKING), K(REACTION_HOLD), 0, NAN},
             {"tracking error below -tracking_max", REFERENCE_INPUT, 5, 0, pose[5] - d.tracking_max[5] - 0.01,
-             K(FAULT_TRACKING), K(REACTION_HOLD), 0},
+             K(FAULT_TRACKING), K(REACTION_HOLD), 0, NAN},
             {"tracking, DAMP", REFERENCE_INPUT, 5, 0, pose[5] - d.tracking_max[5] - 0.01, K(FAULT_TRACKING),
-             K(REACTION_DAMP), 1},
+             K(REACTION_DAMP), 1, NAN},
             {"reference above the range less the margin", REFERENCE_INPUT, 1, 0,
-             d.position_max[1] - d.reference_margin[1] + 0.01, K(FAULT_REFERENCE), K(REACTION_HOLD), 0},
+             d.position_max[1] - d.reference_margin[1] + 0.01, K(FAULT_REFERENCE), K(REACTION_HOLD), 0, NAN},
             {"reference below the range less the margin", REFERENCE_INPUT, 1, 0,
-             d.position_min[1] + d.reference_margin[1] - 0.01, K(FAULT_REFERENCE), K(REACTION_HOLD), 0},
+             d.position_min[1] + d.reference_margin[1] - 0.01, K(FAULT_REFERENCE), K(REACTION_HOLD), 0, NAN},
             {"reference velocity above +velocity_max", REFERENCE_INPUT, 6, 1, d.velocity_max[6] + 0.1,
-             K(FAULT_REFERENCE), K(REACTION_HOLD), 0},
+             K(FAULT_REFERENCE), K(REACTION_HOLD), 0, NAN},
             {"reference velocity below -velocity_max", REFERENCE_INPUT, 6, 1, -d.velocity_max[6] - 0.1,
-             K(FAULT_REFERENCE), K(REACTION_HOLD), 0},
-            {"reference not finite", REFERENCE_INPUT, 2, 0, NAN, K(FAULT_REFERENCE), K(REACTION_HOLD), 0},
-            {"reference velocity not finite", REFERENCE_INPUT, 2, 1, INFINITY, K(FAULT_REFERENCE), K(REACTION_HOLD), 0},
+             K(FAULT_REFERENCE), K(REACTION_HOLD), 0, NAN},
+            {"reference not finite", REFERENCE_INPUT, 2, 0, NAN, K(FAULT_REFERENCE), K(REACTION_HOLD), 0, NAN},
+            {"reference velocity not finite", REFERENCE_INPUT, 2, 1, INFINITY, K(FAULT_REFERENCE), K(REACTION_HOLD), 0, NAN},
             {"reference acceleration not finite", REFERENCE_INPUT, 0, 2, -INFINITY, K(FAULT_REFERENCE),
-             K(REACTION_HOLD), 0},
-            {"reference, BRAKE", REFERENCE_INPUT, 1, 0, d.position_max[1], K(FAULT_REFERENCE), K(REACTION_BRAKE), 2},
-            {"q not finite: always BRAKE", SENSOR, 2, 0, NAN, K(FAULT_NONFINITE_SENSOR), K(REACTION_BRAKE), 0},
-            {"qd +infinite: always BRAKE", SENSOR, 0, 1, INFINITY, K(FAULT_NONFINITE_SENSOR), K(REACTION_BRAKE), 0},
-            {"qd -infinite: always BRAKE", SENSOR, 6, 1, -INFINITY, K(FAULT_NONFINITE_SENSOR), K(REACTION_BRAKE), 0},
+             K(REACTION_HOLD), 0, NAN},
+            {"reference, BRAKE", REFERENCE_INPUT, 1, 0, d.position_max[1], K(FAULT_REFERENCE), K(REACTION_BRAKE), 2, NAN},
+            {"q not finite: always BRAKE", SENSOR, 2, 0, NAN, K(FAULT_NONFINITE_SENSOR), K(REACTION_BRAKE), 0, NAN},
+            {"qd +infinite: always BRAKE", SENSOR, 0, 1, INFINITY, K(FAULT_NONFINITE_SENSOR), K(REACTION_BRAKE), 0, NAN},
+            {"qd -infinite: always BRAKE", SENSOR, 6, 1, -INFINITY, K(FAULT_NONFINITE_SENSOR), K(REACTION_BRAKE), 0, NAN},
             /* qd^2 overflows inside V: the law's torque is not finite, and so is HOLD's: BRAKE */
-            {"non-finite torque", SENSOR, 0, 1, HUGE_SPEED, K(FAULT_NONFINITE_TORQUE), K(REACTION_BRAKE), 3},
-            {"clock backwards", TIME_INPUT, -1, 0, -1.0, K(FAULT_TIMING), K(REACTION_HOLD), 0},
-            {"gap beyond skip_max", TIME_INPUT, -1, 0, (double)d.skip_max + 2.0, K(FAULT_TIMING), K(REACTION_HOLD), 0},
-            {"repeats beyond repeat_max", TIME_INPUT, -1, 0, 0.0, K(FAULT_TIMING), K(REACTION_HOLD), 0},
-            {"timing, DAMP", TIME_INPUT, -1, 0, -1.0, K(FAULT_TIMING), K(REACTION_DAMP), 1},
+            {"non-finite torque", SENSOR, 0, 1, HUGE_SPEED, K(FAULT_NONFINITE_TORQUE), K(REACTION_BRAKE), 3, NAN},
+            {"clock backwards", TIME_INPUT, -1, 0, -1.0, K(FAULT_TIMING), K(REACTION_HOLD), 0, NAN},
+            {"gap beyond skip_max", TIME_INPUT, -1, 0, (double)d.skip_max + 2.0, K(FAULT_TIMING), K(REACTION_HOLD), 0, NAN},
+            {"repeats beyond repeat_max", TIME_INPUT, -1, 0, 0.0, K(FAULT_TIMING), K(REACTION_HOLD), 0, NAN},
+            {"timing, DAMP", TIME_INPUT, -1, 0, -1.0, K(FAULT_TIMING), K(REACTION_DAMP), 1, NAN},
         };
         size_t k;
         for (k = 0; k < sizeof cases / sizeof *cases; k++) {
