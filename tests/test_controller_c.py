@@ -10,8 +10,11 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 import re
+import shutil
 import subprocess
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -389,9 +392,9 @@ def realtime_lines(program: Path, *arguments: str) -> list[str]:
 
 
 def test_realtime_example_runs_for_one_second_at_1_khz_and_500_hz(realtime):
-    """On the real clock (numbers not judged: a shared machine, maybe without SCHED_FIFO, whose
-    refusal is a message, not a failure): one line per rate with its own gains, latency, overruns,
-    timing codes and watchdogs."""
+    """On the real clock (numbers not judged: a shared machine, maybe without mlockall, SCHED_FIFO
+    or the affinity, whose refusal is a line on stderr, not a failure): one line per rate with its
+    own gains, latency, overruns, timing codes and watchdogs."""
     result = subprocess.run([realtime, "1"], capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
@@ -399,7 +402,23 @@ def test_realtime_example_runs_for_one_second_at_1_khz_and_500_hz(realtime):
     for line, ticks in zip(lines, (1000, 500)):
         assert f"{ticks} ticks, gains" in line and "latency p50" in line and "overruns" in line and "watchdog" in line
     for line in result.stderr.splitlines():
-        assert line.startswith("realtime: ") and "not permitted" in line, line
+        assert line.startswith("realtime: ") and " refused (" in line, line
+
+
+def test_realtime_example_says_what_an_unprivileged_user_is_refused(realtime):
+    """As an ordinary user (nobody, when the tests run as root) SCHED_FIFO is refused: a line on
+    stderr says so and how to grant it, and the loop runs at normal priority."""
+    command = [realtime, "0.2", "1000"]
+    if os.geteuid() == 0:
+        folder = Path(tempfile.mkdtemp(prefix="realtime-"))
+        folder.chmod(0o755)
+        shutil.copy(realtime, folder / "realtime")
+        command = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", folder / "realtime", "0.2", "1000"]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "realtime: SCHED_FIFO priority 80 refused (Operation not permitted): running at normal priority" \
+        in result.stderr
+    assert result.stdout.startswith("  1000 Hz: 200 ticks")
 
 
 def timing_counts(line: str) -> dict[str, int]:

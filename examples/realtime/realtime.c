@@ -5,10 +5,10 @@
  *     realtime [-n] [-f FAULT_AT] [-s STALL_AT] [-S PERIODS] [-c CPU] [-p PRIORITY] [SECONDS [RATE_HZ ...]]
  *         (default: 10 s at 1000 Hz and at 500 Hz; the rates gains.h has gains for)
  *
- * Set-up, in code (each step says so on stderr when the system does not permit it, and the loop
- * then runs without it): mlockall(MCL_CURRENT | MCL_FUTURE) so no page of the process faults in
- * the loop, a prefault of STACK_PREFAULT bytes of stack, SCHED_FIFO at PRIORITY (default 80) and
- * the affinity to CPU (default the last one). On PREEMPT_RT isolate that CPU (isolcpus=, nohz_full=).
+ * Set-up, in code (each step says so on stderr when the system refuses it, and the loop then runs
+ * without it): a prefault of STACK_PREFAULT bytes of stack, mlockall(MCL_CURRENT | MCL_FUTURE) so
+ * that no page of the process faults in the loop, SCHED_FIFO at PRIORITY (default 80) and the
+ * affinity to CPU (default the last one). On PREEMPT_RT isolate that CPU (isolcpus=, nohz_full=).
  *
  * Every tick, on clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME) deadlines:
  *   1. watchdog: wam7_controller_watchdog says whether the loop has been away for more than
@@ -91,26 +91,26 @@ static void prefault_stack(void)
     }
 }
 
-/* mlockall, stack prefault, SCHED_FIFO, affinity: each reported, none required. */
+/* Stack prefault, mlockall, SCHED_FIFO, affinity: each refusal reported, none required. */
 static void set_up_realtime(int priority, unsigned cpu)
 {
     struct sched_param parameters;
     cpu_set_t set;
+    prefault_stack(); /* first: under a tight RLIMIT_MEMLOCK, MCL_FUTURE would make stack growth fail */
     if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-        fprintf(stderr, "realtime: mlockall(MCL_CURRENT | MCL_FUTURE) not permitted (%s): pages may fault in the "
+        fprintf(stderr, "realtime: mlockall(MCL_CURRENT | MCL_FUTURE) refused (%s): pages may fault in the "
                         "loop; raise RLIMIT_MEMLOCK (ulimit -l unlimited) or run with CAP_IPC_LOCK\n", strerror(errno));
     }
-    prefault_stack();
     memset(&parameters, 0, sizeof parameters);
     parameters.sched_priority = priority;
     if (sched_setscheduler(0, SCHED_FIFO, &parameters) != 0) {
-        fprintf(stderr, "realtime: SCHED_FIFO priority %d not permitted (%s): running at normal priority; raise "
+        fprintf(stderr, "realtime: SCHED_FIFO priority %d refused (%s): running at normal priority; raise "
                         "RLIMIT_RTPRIO (ulimit -r %d) or run with CAP_SYS_NICE\n", priority, strerror(errno), priority);
     }
     CPU_ZERO(&set);
     CPU_SET(cpu, &set);
     if (sched_setaffinity(0, sizeof set, &set) != 0) {
-        fprintf(stderr, "realtime: affinity to CPU %u not permitted (%s): running on any CPU\n", cpu, strerror(errno));
+        fprintf(stderr, "realtime: affinity to CPU %u refused (%s): running on any CPU\n", cpu, strerror(errno));
     }
 }
 
