@@ -483,7 +483,8 @@ def test_float_controller_tracks_like_the_double_one(wam7_float, wam7):
     rng = np.random.default_rng(5)
     worst = largest = 0.0
     for _ in range(3000):
-        q, qd, r, rd, rdd = (rng.uniform(-0.3, 0.3, (5, 7)) + np.array([0, 0.75, 0, 1.5, 0, 0.9, 0])).astype(np.float32)
+        q, qd, r, rd, rdd = (rng.uniform(-0.3, 0.3, (5, 7))  # positions about a pose, speeds within the limits
+                             + np.array([1, 0, 1, 0, 0]).reshape(5, 1) * [0, 0.75, 0, 1.5, 0, 0.9, 0]).astype(np.float32)
         q = r + (q - r) * 0.01
         tau_f = single.step(q, qd, r, rd, rdd)[0].astype(float)
         tau_d = double.step(q.astype(float), qd.astype(float), r.astype(float), rd.astype(float),

@@ -13,6 +13,7 @@ lists and the Python binding (wamrc.control.firmware) mirrors them from the same
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import gen
@@ -242,8 +243,12 @@ class JointDefaults:
     @classmethod
     def of(cls, link: Link) -> "JointDefaults":
         span = link.limits[1] - link.limits[0] if link.limits else None
-        return cls(link.effort, link.limits, link.velocity, None if span is None else TRACKING_FRACTION * span,
-                   None if span is None else REFERENCE_MARGIN_FRACTION * span)
+
+        def derived(fraction: float) -> float | None:  # None where the range gives no positive finite value
+            value = None if span is None else fraction * span
+            return value if value is not None and 0.0 < value < math.inf else None
+
+        return cls(link.effort, link.limits, link.velocity, derived(TRACKING_FRACTION), derived(REFERENCE_MARGIN_FRACTION))
 
     def rate(self) -> float | None:
         """The transfer's bound at the default Ts [N m per sample]."""
