@@ -644,7 +644,7 @@ int wam7_controller_step(wam7_controller *controller, int64_t time, const double
          * overflow, which only sends the sample to the exact check), and the largest excess over
          * a bound is <= 0 iff no bound is exceeded (a - b <= 0 iff a <= b in IEEE arithmetic) */
         double sum = 0.0, excess = -1.0, timing_value = 0.0;
-        const int late = timing != WAM7_TIMING_ON_TIME && timing_fault(controller, timing, advance, &timing_value);
+        const int clock_fault = timing != WAM7_TIMING_ON_TIME && timing_fault(controller, timing, advance, &timing_value);
         for (i = 0; i < N; i++) {
             const double position = MAX(q[i] - controller->high[i], controller->low[i] - q[i]);
             const double reference = MAX(r[i] - controller->reference_high[i], controller->reference_low[i] - r[i]);
@@ -653,10 +653,10 @@ int wam7_controller_step(wam7_controller *controller, int64_t time, const double
             sum += q[i] + qd[i] + r[i] + rd[i] + rdd[i];
             excess = MAX(excess, MAX(MAX(position, reference), MAX(speed, tracking)));
         }
-        if (!(excess <= 0.0) || !isfinite(sum) || late) {
+        if (!(excess <= 0.0) || !isfinite(sum) || clock_fault) {
             int joint;
             double value;
-            const int fault = supervise(controller, q, qd, r, rd, rdd, late, timing_value, &joint, &value);
+            const int fault = supervise(controller, q, qd, r, rd, rdd, clock_fault, timing_value, &joint, &value);
             if (fault != WAM7_FAULT_NONE) {
                 latch(controller, fault, joint, value, q);
                 latched = 1;
