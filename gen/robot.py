@@ -191,7 +191,12 @@ def load(name_or_path: str | Path, strict: bool = False) -> Robot:
     """Read and validate a robot file; raise RobotFileError naming file, field and reason.
     Physically odd values are listed in `Robot.warnings`, or raised if `strict`."""
     path = resolve(str(name_or_path))
-    raw = _read(path)
+    return from_bytes(read_regular_file(path), path, strict)
+
+
+def from_bytes(raw: bytes, path: Path, strict: bool = False) -> Robot:
+    """Validate the robot file `raw` (bytes of TOML) as if read from `path` (which messages name
+    and generated files record); as `load`."""
     try:
         text = raw.decode("utf-8").removeprefix("\ufeff")  # a byte-order mark is allowed
         data = tomllib.loads(text)
@@ -206,9 +211,10 @@ def load(name_or_path: str | Path, strict: bool = False) -> Robot:
     return robot
 
 
-def _read(path: Path) -> bytes:
-    """The bytes of a regular file. The path must be UTF-8 (generated files record it), and a
-    FIFO, device or directory is refused without waiting on it (opened non-blocking)."""
+def read_regular_file(path: Path, max_bytes: int | None = None) -> bytes:
+    """The bytes of a regular file of at most `max_bytes` (if given). The path must be UTF-8
+    (generated files record it), and a FIFO, device or directory is refused without waiting on
+    it (opened non-blocking)."""
     try:
         str(path).encode("utf-8")
     except UnicodeEncodeError:
@@ -222,7 +228,10 @@ def _read(path: Path) -> bytes:
         if not stat.S_ISREG(mode):
             raise RobotFileError(path, "file", f"not a regular file ({_file_kind(mode)})")
         with open(descriptor, "rb", closefd=False) as file:
-            return file.read()
+            raw = file.read() if max_bytes is None else file.read(max_bytes + 1)
+        if max_bytes is not None and len(raw) > max_bytes:
+            raise RobotFileError(path, "file", f"larger than {max_bytes} bytes")
+        return raw
     except OSError as error:
         raise RobotFileError(path, "file", error.strerror or str(error)) from None
     finally:
