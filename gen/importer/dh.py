@@ -15,8 +15,9 @@ transform (both are fixed in link i), which moves the link's COM and tensor into
 in M, V, G and tau. The choices DH leaves free are made so that the table has zeros where it
 can and the frames stay close to the source's:
 
-- x_i's sign (along +-the common normal) follows the source frame of link i where it is not
-  perpendicular to it, otherwise a_i >= 0;
+- x_i's sign (along +-the common normal) makes |theta_i| < pi/2 at q = 0 (no offset where the
+  geometry has none), or where theta_i = +-pi/2 either way follows the source frame of link i,
+  otherwise a_i >= 0;
 - for parallel axes the common normal may slide along them: it starts where the previous one
   ends (d_i = 0); for coincident axes, and for the last joint, x_i = x_{i-1} (theta_i = 0);
 - frame 0 lies on joint 1's axis (alpha_0 = a_0 = 0), at the point nearest the base origin, with
@@ -116,6 +117,7 @@ def _craig_frames(chain: Chain) -> tuple[list[_Frame], list[float]]:
             frames.append(_Frame(landing, frames[-1].x, z))
             break
         point, direction = lines[i + 1][0], lines[i + 1][1]
+        preferred = [frames[-1].x, x_source] if frames else [x_source]
         normal = np.cross(z, direction)
         sine = float(np.linalg.norm(normal))
         if sine > PARALLEL:
@@ -130,14 +132,14 @@ def _craig_frames(chain: Chain) -> tuple[list[_Frame], list[float]]:
                                   "--exact-right-angles reads it exactly)")
             origin = landing + along * z
             foot = point + across * direction
-            x = _signed(normal / sine, x_source, foot - origin)
+            x = _signed(normal / sine, preferred, foot - origin)
         else:
             origin = landing
             offset = point - origin
             across = offset - (offset @ z) * z
             if np.linalg.norm(across) > PARALLEL * size:
                 foot = origin + across
-                x = _signed(across / np.linalg.norm(across), x_source, across)
+                x = _signed(across / np.linalg.norm(across), preferred, across)
             else:  # the same line
                 foot = origin
                 x = frames[-1].x if frames else _perpendicular(x_source, z)
@@ -147,11 +149,13 @@ def _craig_frames(chain: Chain) -> tuple[list[_Frame], list[float]]:
     return frames, lengths
 
 
-def _signed(direction: np.ndarray, x_source: np.ndarray, towards: np.ndarray) -> np.ndarray:
-    """+-direction: the sign that agrees with the source frame's x, else the one with a >= 0."""
-    agreement = float(direction @ x_source)
-    if abs(agreement) > ALIGNED:
-        return direction if agreement > 0 else -direction
+def _signed(direction: np.ndarray, preferred: list[np.ndarray], towards: np.ndarray) -> np.ndarray:
+    """+-direction: the sign that agrees with the first of `preferred` it is not perpendicular
+    to, else the one pointing `towards` (a >= 0)."""
+    for reference in preferred:
+        agreement = float(direction @ reference)
+        if abs(agreement) > ALIGNED:
+            return direction if agreement > 0 else -direction
     return direction if float(direction @ towards) >= 0 else -direction
 
 
