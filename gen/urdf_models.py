@@ -1,9 +1,11 @@
 """Vendor URDFs from example-robot-data as Pinocchio models: the Panda arm (hand and fingers
-removed, so that nothing is merged into link 7) and the UR5.
+removed, so that nothing is merged into link 7) and the UR5 (its right angles exact): the
+robots of gen/robots/{panda,ur5}.toml, which `python -m gen convert` writes from the same URDFs
+with `--tip panda_link8 --remove panda_hand` and `--exact-right-angles`.
 
-The source gen/robots/{panda,ur5}.toml were converted from, used by the benchmark
-(gen.bench_models) and by the tests' Pinocchio reference (tests/pinocchio_reference.py). It
-imports nothing from gen: a reference built on it stays independent of the generator.
+Used by the benchmark (gen.bench_models) and by the tests' Pinocchio reference
+(tests/pinocchio_reference.py). It imports nothing from gen: a reference built on it stays
+independent of the generator (Pinocchio's parser, the file's text edited with ElementTree).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ UR5_URDF = ROBOTS_SHARE / "ur_description" / "urdf" / "ur5_robot.urdf"
 PANDA_HAND_LINKS = ("panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger")
 
 # The UR URDFs write the joint-origin angles pi/2 and pi to 12 significant digits
-# (1.57079632679 is 4.9e-12 short of pi/2), which alone moves the UR5's torques by ~1e-10
+# (1.57079632679 is 4.9e-12 short of pi/2), which alone moves the UR5's torques by ~2e-11
 # relative; these are the exact angles the vendor means (the DH table's alpha = pi/2).
 ROUNDED_ANGLES = {
     "1.57079632679": repr(math.pi / 2), "-1.57079632679": repr(-math.pi / 2),

@@ -10,10 +10,7 @@ dynamics:
   (``pin.buildModelFromXML``), optionally with sub-trees (the Panda's hand and fingers) removed
   from the URDF text first, so that nothing is merged into the last arm link. This part lives in
   gen.urdf_models, which imports nothing from gen, so the benchmark uses the same models.
-
-It also carries the conversion URDF link frame -> DH frame i used to write
-gen/robots/{panda,ur5}.toml (:func:`urdf_inertias_in_dh_frames`), so the committed robot files
-are checked against the URDFs by the same code that converted them.
+  (tests/import_reference.py builds the references of any URDF or MJCF chain.)
 """
 
 from __future__ import annotations
@@ -127,34 +124,3 @@ def dh_frame_in_joint_frame(robot: Robot, index: int) -> pin.SE3:
     the link's constant DH part for standard DH, the identity for modified DH."""
     link = robot.links[index]
     return pin.SE3(dh_constant_part(link, robot.convention)) if robot.convention == "standard" else pin.SE3.Identity()
-
-
-def urdf_to_dh_transforms(robot: Robot, model: pin.Model, q) -> list[np.ndarray]:
-    """^{F_i}T_{J_i}: URDF joint (link) frame i seen from DH frame i, at joint vector q (the
-    same q for both: constant results over q mean the URDF's joint angles are the DH q).
-    DH frame 0 sits in the URDF world frame at :func:`dh_base_in_urdf`."""
-    data = model.createData()
-    pin.forwardKinematics(model, data, np.asarray(q, dtype=float))
-    base = dh_base_in_urdf(robot)
-    return [
-        np.linalg.inv(base @ frame) @ data.oMi[i + 1].homogeneous
-        for i, frame in enumerate(dh_frames(robot, q))
-    ]
-
-
-def dh_base_in_urdf(robot: Robot) -> np.ndarray:
-    """Pose of DH frame 0 in the URDF world frame.
-
-    Panda: the URDF link-0 frame is Franka's DH base frame. UR5: Universal Robots' DH base is
-    the URDF's `base` frame, i.e. `base_link` turned by pi about z (joint
-    `base_link-base_fixed_joint`)."""
-    return _rz(np.pi) if robot.name == "ur5" else np.eye(4)
-
-
-def urdf_inertias_in_dh_frames(robot: Robot, model: pin.Model, q=None) -> list[pin.Inertia]:
-    """Each URDF body's inertia expressed in DH frame i (for a constant URDF->DH transform)."""
-    q = np.zeros(model.nq) if q is None else q
-    return [
-        pin.SE3(transform).act(model.inertias[i + 1])
-        for i, transform in enumerate(urdf_to_dh_transforms(robot, model, q))
-    ]

@@ -58,13 +58,13 @@ class ImportOptions:
         result += ["--base", self.base] if self.base else []
         result += ["--tip", self.tip] if self.tip else []
         for joint, value in self.locks:
-            result += ["--lock", f"{joint}={value:g}"]
+            result += ["--lock", f"{joint}={value!r}"]
         for link in self.removed:
             result += ["--remove", link]
         result += ["--convention", self.convention] if self.convention != "modified" else []
         result += ["--name", self.name] if self.name else []
         result += ["--exact-right-angles"] if self.exact_right_angles else []
-        result += ["--coulomb-width", f"{self.coulomb_width:g}"] if self.coulomb_width != DEFAULT_COULOMB_WIDTH else []
+        result += ["--coulomb-width", repr(self.coulomb_width)] if self.coulomb_width != DEFAULT_COULOMB_WIDTH else []
         return result
 
 

@@ -89,7 +89,7 @@ def rows(table: DhTable) -> list[dict[str, object]]:
         fields: dict[str, object] = {
             "joint": "prismatic" if joint.kind == "prismatic" else "revolute",
             "a": length(row.a, size), "alpha": angle(row.alpha), "d": length(row.d, size), "theta": angle(row.theta),
-            "mass": tidy(mass), "com": [length(c, size) for c in com],
+            "mass": tidy(mass), "com": [length(c, size) if mass > 0 else 0.0 for c in com],
             "inertia": [0.0 if abs(v) <= ROUNDOFF * heaviest else tidy(v, heaviest) for v in entries],
         }
         if joint.kind != "continuous" and joint.limits and joint.limits[0] < joint.limits[1]:

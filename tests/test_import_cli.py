@@ -1,0 +1,205 @@
+"""`python -m gen FILE.urdf|FILE.xml` and `python -m gen convert`: the command line of the import.
+
+- Generating from a source file and from the robot file `convert` writes from it gives the same
+  bytes, every file of the folder (the in-memory robot file is what `convert` writes).
+- `convert` prints the DH table, which joint became which row and the offsets; the written file
+  names its source (file name, SHA-256) and the chain; --explain prints the table when generating.
+- The corpus tests/robots/sources/broken/ (one fault per file: unknown joint type, missing and
+  zero axis, a link referenced twice, a loop, a missing parent, NaN, not XML, a tree without a
+  tip, ...) gets one line `error: FILE: ELEMENT: REASON`, exit 2, nothing written, from both
+  commands.
+- xacro files are expanded; MJCF drive data (armature, damping, frictionloss) become the drive
+  fields, and the drive model equals MuJoCo's mass matrix with armature.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from import_reference import mujoco_chain_values
+from test_against_pinocchio import casadi_values, random_states
+from test_import_example_robots import assert_agree
+
+from gen.__main__ import main
+from gen.importer import ImportOptions, convert
+from gen.model import build_model
+from gen.robot import load
+
+SOURCES = Path(__file__).parent / "robots" / "sources"
+BROKEN = SOURCES / "broken"
+CORPUS = {
+    "unknown_joint_type.urdf": ("joint 'elbow'.type", "unknown joint type 'screw'"),
+    "missing_axis.urdf": ("joint 'elbow'.axis", "missing"),
+    "zero_axis.urdf": ("joint 'elbow'.axis", "must not be zero"),
+    "link_referenced_twice.urdf": ("joint 'wrist'.child", "already the child of joint 'elbow'"),
+    "loop.urdf": ("robot", "closed loop"),
+    "missing_parent.urdf": ("joint 'elbow'.parent", "link 'lower' is not defined"),
+    "nan.urdf": ("joint 'elbow'.origin", "must be finite"),
+    "not_xml.urdf": ("file", "not well-formed XML"),
+    "tree_without_tip.urdf": ("--tip", "the tree branches"),
+    "duplicate_link.urdf": ("link 'base'", "defined twice"),
+    "negative_mass.urdf": ("link 'fore'.inertial.mass", "must not be negative"),
+    "missing_inertia_attribute.urdf": ("link 'fore'.inertial.inertia", "needs ixx"),
+    "not_semi_definite.urdf": ("link 'fore'.inertial.inertia", "not positive semi-definite"),
+    "mimic_on_chain.urdf": ("joint 'elbow'", "mimics joint 'shoulder'"),
+    "floating_on_chain.urdf": ("joint 'elbow'", "is floating and on the chain"),
+    "not_a_robot.urdf": ("file", "not a URDF"),
+    "no_moving_joint.urdf": ("link 'base'", "no moving joint"),
+    "bad_number.urdf": ("file", "not a valid URDF"),
+    "loop.xml": ("equality 'closure'", "closed loop"),
+    "ball_on_chain.xml": ("joint 'elbow'", "is spherical and on the chain"),
+    "does_not_compile.xml": ("file", "MuJoCo cannot compile it"),
+    "tree_without_tip.xml": ("--tip", "the tree branches"),
+}
+DOUBLE_PENDULUM = SOURCES / "two_link.urdf"
+
+
+def test_the_corpus_is_complete():
+    assert sorted(path.name for path in BROKEN.iterdir()) == sorted(CORPUS)
+
+
+def _one_line_error(capsys, path: Path, element: str, reason: str) -> None:
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.count("\n") == 1 and captured.err.startswith(f"error: {path}: {element}: "), captured.err
+    assert reason in captured.err
+
+
+@pytest.mark.parametrize("name", sorted(CORPUS))
+def test_a_broken_source_is_one_line_exit_2_and_nothing_written(name, tmp_path, capsys):
+    path, (element, reason) = BROKEN / name, CORPUS[name]
+    out = tmp_path / "out"
+    assert main([str(path), "--out", str(out)]) == 2
+    _one_line_error(capsys, path, element, reason)
+    assert main(["convert", str(path), "-o", str(tmp_path / "robot.toml")]) == 2
+    _one_line_error(capsys, path, element, reason)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_broken_source_in_a_fresh_process_prints_no_traceback(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "gen", "convert", str(BROKEN / "loop.urdf"), "-o",
+                             str(tmp_path / "x.toml")], capture_output=True, text=True)
+    assert result.returncode == 2 and result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
+    assert not (tmp_path / "x.toml").exists()
+
+
+def test_generating_from_the_source_and_from_its_robot_file_gives_the_same_bytes(tmp_path, capsys):
+    assert main([str(DOUBLE_PENDULUM), "--out", str(tmp_path / "from_source")]) == 0
+    written = tmp_path / "elsewhere" / "two_link.toml"
+    written.parent.mkdir()
+    assert main(["convert", str(DOUBLE_PENDULUM), "-o", str(written)]) == 0
+    assert main([str(written), "--out", str(tmp_path / "from_file")]) == 0
+    from_source, from_file = tmp_path / "from_source" / "two_link", tmp_path / "from_file" / "two_link"
+    names = sorted(path.name for path in from_source.iterdir())
+    assert names == sorted(path.name for path in from_file.iterdir()) and "two_link_dynamics.c" in names
+    for name in names:
+        assert (from_source / name).read_bytes() == (from_file / name).read_bytes(), name
+    assert main([str(DOUBLE_PENDULUM), "--out", str(tmp_path / "from_file"), "--check"]) == 0
+
+
+def test_convert_prints_the_table_and_the_file_names_source_and_chain(tmp_path, capsys):
+    target = tmp_path / "arm.toml"
+    assert main(["convert", str(DOUBLE_PENDULUM), "-o", str(target)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == f"converted two_link.urdf -> {target}"
+    assert out[1].strip().startswith("modified DH (Craig)")
+    assert out[2].split() == ["row", "joint", "type", "alpha_{i-1}", "a_{i-1}", "theta_i", "d_i"]
+    assert out[3].split()[:3] == ["1", "shoulder", "revolute"] and out[4].split()[:3] == ["2", "elbow", "continuous"]
+    text = target.read_text()
+    digest = hashlib.sha256(DOUBLE_PENDULUM.read_bytes()).hexdigest()
+    assert f"# Source: two_link.urdf (URDF, sha256 {digest})." in text
+    assert "# Chain: base -> fore, 2 joints; locked: none." in text
+    assert "[[link]]  # row 2: continuous joint elbow moves fore" in text
+    robot = load(target)
+    assert robot.links[0].limits == (-2.0, 2.0) and robot.links[1].limits is None
+    assert (robot.links[0].effort, robot.links[0].velocity, robot.links[0].viscous, robot.links[0].coulomb) == \
+        (40.0, 3.0, 0.1, 0.2)
+    assert robot.coulomb_width == 0.01
+
+
+def test_explain_prints_the_table_when_generating(tmp_path, capsys):
+    assert main([str(DOUBLE_PENDULUM), "--out", str(tmp_path), "--explain"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("modified DH (Craig)") and out[2].split()[1] == "shoulder"
+
+
+def test_the_standard_convention_on_request(tmp_path):
+    target = tmp_path / "arm.toml"
+    assert main(["convert", str(DOUBLE_PENDULUM), "--convention", "standard", "-o", str(target)]) == 0
+    assert load(target).convention == "standard"
+    assert "--convention standard" in target.read_text().splitlines()[0]
+
+
+@pytest.mark.parametrize("arguments, element, reason", [
+    (["--tip", "hand"], "--tip", "no link named 'hand'"),
+    (["--base", "fore", "--tip", "upper"], "link 'upper'", "is not below the base link 'fore'"),
+    (["--lock", "wrist=0"], "--lock", "no joint named 'wrist'"),
+    (["--remove", "base"], "--remove", "is the base or above it"),
+    (["--name", "Arm"], "--name", "is not a name"),
+    (["--tip", "fore", "--remove", "fore"], "link 'fore'", "is removed"),
+])
+def test_bad_import_options_are_one_line_errors(arguments, element, reason, tmp_path, capsys):
+    assert main(["convert", str(DOUBLE_PENDULUM), *arguments, "-o", str(tmp_path / "x.toml")]) == 2
+    _one_line_error(capsys, DOUBLE_PENDULUM, element, reason)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_import_options_apply_to_sources_only(tmp_path, capsys):
+    assert main(["planar2", "--tip", "link2", "--out", str(tmp_path)]) == 2
+    assert capsys.readouterr().err == "error: planar2: --tip: applies to URDF and MJCF files only (.urdf, .xacro, .xml)\n"
+
+
+def test_a_bad_lock_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exit_status:
+        main(["convert", str(DOUBLE_PENDULUM), "--lock", "elbow"])
+    assert exit_status.value.code == 2 and "expected JOINT=VALUE" in capsys.readouterr().err
+
+
+def test_an_unwritable_output_is_one_line_and_leaves_nothing(tmp_path, capsys):
+    assert main(["convert", str(DOUBLE_PENDULUM), "-o", str(tmp_path / "missing" / "x.toml")]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_xacro_is_expanded_first():
+    from_xacro = convert(SOURCES / "two_link.urdf.xacro").text.splitlines()
+    from_urdf = convert(DOUBLE_PENDULUM).text.splitlines()
+    assert from_xacro[2:] == from_urdf[2:] and from_xacro[1].startswith("# Source: two_link.urdf.xacro (URDF")
+
+
+def test_mjcf_features_and_drives_equal_mujoco():
+    """features.xml: defaults and childclass, degrees, an Euler sequence, inertia from geoms, two
+    joints in one body, ref, a slide joint; armature -> rotor_inertia, damping -> viscous,
+    frictionloss -> coulomb, actuatorfrcrange -> effort, range -> limits (radians)."""
+    conversion = convert(SOURCES / "features.xml")
+    robot = conversion.robot
+    assert [link.joint for link in robot.links] == ["revolute"] * 3 + ["prismatic", "revolute"]
+    assert {(link.rotor_inertia, link.viscous, link.coulomb, link.effort) for link in robot.links} == {(0.02, 0.3, 0.1, 30.0)}
+    np.testing.assert_allclose(robot.links[0].limits, np.radians([-120, 120]), rtol=1e-15)
+    assert robot.links[3].limits == (-0.05, 0.1) and robot.links[4].limits is None
+    states = random_states(robot, seed=7)
+    chain = [row.joint.joint.name for row in conversion.dh.rows]
+    reference = mujoco_chain_values(SOURCES / "features.xml", chain, {}, states)
+    rigid = casadi_values(build_model(robot).functions, states)
+    with_drives = casadi_values(build_model(robot, drives=True).functions, states)
+    assert_agree({**rigid, "mass_matrix": with_drives["mass_matrix"]}, reference, "features.xml")
+
+
+def test_a_source_larger_than_the_cap_is_refused(tmp_path, monkeypatch, capsys):
+    import gen.importer
+
+    monkeypatch.setattr(gen.importer, "MAX_SOURCE_BYTES", 100)
+    assert main(["convert", str(DOUBLE_PENDULUM), "-o", str(tmp_path / "x.toml")]) == 2
+    assert "larger than 100 bytes" in capsys.readouterr().err
+
+
+def test_options_round_trip_through_the_written_command():
+    options = ImportOptions(tip="fore", locks=(("elbow", 0.5),), convention="standard", name="arm",
+                            exact_right_angles=True, coulomb_width=0.02)
+    assert options.arguments() == ["--tip", "fore", "--lock", "elbow=0.5", "--convention", "standard", "--name", "arm",
+                                   "--exact-right-angles", "--coulomb-width", "0.02"]
