@@ -187,7 +187,7 @@ def test_mjcf_features_and_drives_equal_mujoco():
     reference = mujoco_chain_values(SOURCES / "features.xml", chain, {}, states)
     rigid = casadi_values(build_model(robot).functions, states)
     with_drives = casadi_values(build_model(robot, drives=True).functions, states)
-    assert_agree({**rigid, "mass_matrix": with_drives["mass_matrix"]}, reference, "features.xml")
+    assert_agree({**rigid, "mass_matrix": with_drives["mass_matrix"]}, reference, states, "features.xml")
 
 
 def test_a_source_larger_than_the_cap_is_refused(tmp_path, monkeypatch, capsys):

@@ -5,7 +5,8 @@ The conversions take only command-line options (no edit of any file): a tip wher
 branches, locks for the fingers and grippers the arm carries, a base for TIAGo's arm on its
 torso. Our side is gen.model's CasADi Functions (the emitted C is proven equal to them in
 tests/test_against_pinocchio.py and tests/test_compiled.py); the references are
-tests/import_reference.py's, at STATES seeded random states.
+tests/import_reference.py's, at 100 seeded random states. The error of a quantity at a state is
+relative to its norm (V: to the size of the terms it sums, see `scales`).
 
 Not in the MJCF list: tiago_no_hand.urdf and finger_edu.urdf, which MuJoCo's converter refuses
 ('inertia must have positive eigenvalues': base_antenna_left_link, finger_lower_link).
@@ -54,18 +55,28 @@ MJCF_ARMS["baxter_left"] = (BAXTER, ImportOptions(tip="left_wrist", locks=(("l_g
                                                                               ("l_gripper_r_finger_joint", -0.01))))
 
 
-def errors(ours: np.ndarray, reference: np.ndarray, torque: np.ndarray) -> np.ndarray:
-    """||ours - reference|| / ||reference|| per state; where the reference is exactly zero (G of
-    an arm whose axes are all vertical), relative to that state's torque ||tau||."""
-    axes = tuple(range(1, reference.ndim))
-    scale = np.sqrt((reference ** 2).sum(axis=axes))
-    scale = np.where(scale > 0, scale, np.linalg.norm(torque, axis=1))
-    return np.sqrt(((ours - reference) ** 2).sum(axis=axes)) / scale
+def scales(reference: dict[str, np.ndarray], states: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """What each quantity's error is relative to, per state: its norm, except that V is measured
+    against max(||V||, ||M|| ||qd||^2), the size of the terms it sums (V of two perpendicular
+    axes through a spherical link is 0, up to round-off on both sides), and a G that is exactly
+    0 (an arm whose axes are all vertical) against ||tau||."""
+    norms = {quantity: np.sqrt((values ** 2).sum(axis=tuple(range(1, values.ndim))))
+             for quantity, values in reference.items()}
+    velocity_terms = norms["mass_matrix"] * (states["qd"] ** 2).sum(axis=1)
+    norms["coriolis"] = np.maximum(norms["coriolis"], velocity_terms)
+    norms["gravity"] = np.where(norms["gravity"] > 0, norms["gravity"], norms["inverse_dynamics"])
+    return norms
 
 
-def assert_agree(ours: dict[str, np.ndarray], reference: dict[str, np.ndarray], what: str) -> None:
-    torque = reference["inverse_dynamics"]
-    worst = {quantity: float(errors(ours[quantity], reference[quantity], torque).max()) for quantity in QUANTITIES}
+def assert_agree(ours: dict[str, np.ndarray], reference: dict[str, np.ndarray], states: dict[str, np.ndarray],
+                 what: str) -> None:
+    """Every quantity within RELATIVE of the reference (relative to `scales`) at every state."""
+    scale = scales(reference, states)
+    worst = {}
+    for quantity in QUANTITIES:
+        difference = ours[quantity] - reference[quantity]
+        worst[quantity] = float((np.sqrt((difference ** 2).sum(axis=tuple(range(1, difference.ndim))))
+                                 / scale[quantity]).max())
     assert all(error <= RELATIVE for error in worst.values()), f"{what}: max relative errors {worst} (limit {RELATIVE})"
 
 
@@ -81,7 +92,7 @@ def test_urdf_arm_equals_pinocchio(name):
     ours = casadi_values(build_model(conversion.robot).functions, states)
     model, joints = pinocchio_chain(ROBOTS_SHARE / source, chain_names(conversion), conversion.chain.locked)
     assert model.nv == conversion.robot.ndof
-    assert_agree(ours, pinocchio_chain_values(model, joints, states), f"{name} from {source}")
+    assert_agree(ours, pinocchio_chain_values(model, joints, states), states, f"{name} from {source}")
 
 
 @pytest.mark.parametrize("name", sorted(MJCF_ARMS))
@@ -92,7 +103,7 @@ def test_mjcf_arm_equals_mujoco(name, tmp_path):
     states = random_states(conversion.robot, seed=25)
     ours = casadi_values(build_model(conversion.robot).functions, states)
     reference = mujoco_chain_values(mjcf, chain_names(conversion), conversion.chain.locked, states)
-    assert_agree(ours, reference, f"{name} from the MJCF of {source}")
+    assert_agree(ours, reference, states, f"{name} from the MJCF of {source}")
 
 
 def test_the_urdf_and_its_mjcf_give_the_same_dh_table(tmp_path):
