@@ -19,8 +19,9 @@ import pytest
 from import_reference import ROBOTS_SHARE, mjcf_from_urdf, mujoco_chain_values, pinocchio_chain, pinocchio_chain_values
 from test_against_pinocchio import casadi_values, random_states
 
-from gen.importer import ImportOptions, convert
+from gen.importer import ImportOptions, convert, read_tree
 from gen.model import QUANTITIES, build_model
+from gen.robot import RobotFileError
 
 RELATIVE = 1e-12
 PANDA = "panda_description/urdf/panda.urdf"
@@ -115,3 +116,15 @@ def test_the_urdf_and_its_mjcf_give_the_same_dh_table(tmp_path):
     geometry = [[(link.joint, link.a, link.alpha, link.d, link.theta) for link in robot.links]
                 for robot in (from_urdf, from_mjcf)]
     assert geometry[0] == geometry[1]
+
+
+@pytest.mark.parametrize("urdf", sorted(path.relative_to(ROBOTS_SHARE).as_posix() for path in ROBOTS_SHARE.rglob("*.urdf")))
+def test_every_urdf_example_robot_data_ships_reads_into_a_tree(urdf):
+    """The parser (yourdfpy, with the checks around it) reads all of them, humanoids, hands and
+    quadrupeds included; ur3.urdf is an empty <robot> (no name, no links)."""
+    if urdf.endswith("/ur3.urdf"):
+        with pytest.raises(RobotFileError, match="no links|has no name"):
+            read_tree(ROBOTS_SHARE / urdf)
+        return
+    tree = read_tree(ROBOTS_SHARE / urdf)
+    assert tree.root in tree.links and len(tree.joints) == len(tree.links) - 1

@@ -38,7 +38,10 @@ PROPERTY = dict(deadline=None, derandomize=True, database=None, suppress_health_
 
 right_angles = st.sampled_from([0.0, math.pi / 2, -math.pi / 2, math.pi])
 angles = st.one_of(right_angles, st.floats(-math.pi, math.pi, allow_nan=False))
-coordinates = st.one_of(st.just(0.0), st.sampled_from([0.1, -0.25]), st.floats(-0.5, 0.5, allow_nan=False))
+# Lengths are 0 or at least 1e-9 m: a COM 1e-45 m off the axis is written as 0 (round-off, see
+# gen.importer.robot_file), and the G it gives, 1e-44 N m, has no relative accuracy to test.
+coordinates = st.one_of(st.just(0.0), st.sampled_from([0.1, -0.25]),
+                        st.floats(-0.5, 0.5, allow_nan=False).filter(lambda x: abs(x) >= 1e-9))
 unit_axes = st.sampled_from(["1 0 0", "0 1 0", "0 0 1", "-1 0 0", "0 -1 0", "0 0 -1"])
 arbitrary_axes = st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).filter(lambda v: np.linalg.norm(v) > 0.1).map(
     lambda v: " ".join(repr(c) for c in v))

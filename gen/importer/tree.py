@@ -177,11 +177,6 @@ def tree(source: Path, sha256: str, file_format: str, name: str, links: list[tup
     if len(reachable) != len(link_map):  # a loop detached from the root: every link in it has a parent
         stray = next(link for link in link_map if link not in reachable)
         raise fail(link_element(stray), f"not below the root link {roots[0]!r}: its joints form a closed loop")
-    for joint in joint_map.values():
-        if joint.mimic is not None and joint.mimic.joint not in joint_map:
-            raise fail(joint_element(joint.name) + ".mimic", f"mimics joint {joint.mimic.joint!r}, which is not defined")
-        if joint.mimic is not None and joint.mimic.joint == joint.name:
-            raise fail(joint_element(joint.name) + ".mimic", "mimics itself")
     return Tree(source, sha256, file_format, name, roots[0], link_map, joint_map, np.asarray(gravity, dtype=float),
                 parent_joint, children)
 

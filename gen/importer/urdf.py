@@ -67,7 +67,7 @@ def _expand_xacro(path: Path) -> bytes:
 def _check_strictly(path: Path, root) -> None:
     """What yourdfpy would silently fill in: a moving joint's missing <axis>, an <inertial>
     without <mass> or <inertia> or with an inertia attribute missing; names that are missing."""
-    for element in [*root.findall("link"), *root.findall("joint")]:
+    for element in [root, *root.findall("link"), *root.findall("joint")]:
         if not element.get("name"):
             raise RobotFileError(path, f"<{element.tag}>", "has no name")
     for joint in root.findall("joint"):
