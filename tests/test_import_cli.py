@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from import_reference import mujoco_chain_values
+from import_reference import mujoco_chain_values, pinocchio_chain, pinocchio_chain_values
 from test_against_pinocchio import casadi_values, random_states
 from test_import_example_robots import assert_agree
 
@@ -203,3 +203,31 @@ def test_options_round_trip_through_the_written_command():
                             exact_right_angles=True, coulomb_width=0.02)
     assert options.arguments() == ["--tip", "fore", "--lock", "elbow=0.5", "--convention", "standard", "--name", "arm",
                                    "--exact-right-angles", "--coulomb-width", "0.02"]
+
+
+def test_a_moving_joint_the_chain_carries_must_be_locked(capsys):
+    path = BROKEN / "tree_without_tip.urdf"
+    assert main(["convert", str(path), "--tip", "fore", "-o", "/nonexistent/x.toml"]) == 2
+    _one_line_error(capsys, path, "joint 'wrist'", "lock it with --lock wrist=VALUE or cut it off with --remove hand")
+
+
+def test_a_base_below_a_locked_joint_turns_gravity():
+    """--base upper with the shoulder locked at 0.7 rad: one row (the elbow), gravity in frame 0
+    turned by the shoulder's placement, equal to Pinocchio with the shoulder locked there."""
+    options = ImportOptions(base="upper", locks=(("shoulder", 0.7),))
+    conversion = convert(DOUBLE_PENDULUM, options)
+    robot = conversion.robot
+    assert robot.ndof == 1 and abs(robot.gravity[2]) != 9.81
+    assert not any("lies between the root link" in str(warning) for warning in robot.warnings)  # it is locked
+    states = random_states(robot, seed=8)
+    model, joints = pinocchio_chain(DOUBLE_PENDULUM, ["elbow"], {"shoulder": 0.7})
+    reference = pinocchio_chain_values(model, joints, states)
+    assert_agree(casadi_values(build_model(robot).functions, states), reference, states, "two_link from upper")
+
+
+def test_a_removed_branch_leaves_the_chain_without_its_mass(tmp_path):
+    path = BROKEN / "tree_without_tip.urdf"
+    with_hand = convert(path, ImportOptions(tip="fore", locks=(("wrist", 0.0),))).robot
+    without = convert(path, ImportOptions(tip="fore", removed=("hand",))).robot
+    assert with_hand.links[0].mass == pytest.approx(without.links[0].mass + 0.2, rel=1e-15)
+    assert [link.mass for link in without.links] == [1.5, 0.8]

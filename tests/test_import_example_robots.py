@@ -24,6 +24,7 @@ from gen.model import QUANTITIES, build_model
 from gen.robot import RobotFileError
 
 RELATIVE = 1e-12
+GRAVITY_FLOOR = 1e-3
 PANDA = "panda_description/urdf/panda.urdf"
 BAXTER = "baxter_description/urdf/baxter.urdf"
 ARMS = {
@@ -48,6 +49,8 @@ ARMS = {
     "twodofs": ("asr_twodof_description/urdf/TwoDofs.urdf", ImportOptions()),
     "finger_edu": ("finger_edu_description/robots/finger_edu.urdf", ImportOptions()),
 }
+FOLLOWERS = {"panda_hand": {"panda_finger_joint2": 0.0}, "baxter_left": {"l_gripper_r_finger_joint": -0.01}}
+"""The joints that mimic a locked joint, at the value their <mimic> gives (Baxter's: multiplier -1)."""
 MJCF_ARMS = {name: arm for name, arm in ARMS.items() if name not in ("tiago_arm", "finger_edu")}
 # MuJoCo's converter fuses the Panda's fixed hand into panda_link7 and turns the fingers' <mimic>
 # into an equality constraint: both fingers are locked by name, the tip is found.
@@ -57,15 +60,16 @@ MJCF_ARMS["baxter_left"] = (BAXTER, ImportOptions(tip="left_wrist", locks=(("l_g
 
 
 def scales(reference: dict[str, np.ndarray], states: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """What each quantity's error is relative to, per state: its norm, except that V is measured
-    against max(||V||, ||M|| ||qd||^2), the size of the terms it sums (V of two perpendicular
-    axes through a spherical link is 0, up to round-off on both sides), and a G that is exactly
-    0 (an arm whose axes are all vertical) against ||tau||."""
+    """What each quantity's error is relative to, per state: its norm, except where it is zero
+    up to round-off: V against max(||V||, ||M|| ||qd||^2), the size of the terms it sums (V of
+    two perpendicular axes through a spherical link is 0, up to round-off on either side), and G
+    against max(||G||, GRAVITY_FLOOR ||tau||) (G of an arm whose axes are all vertical is 0, or
+    1e-15 where the reference's cos(pi) leaves 1.2e-16 of an axis along gravity)."""
     norms = {quantity: np.sqrt((values ** 2).sum(axis=tuple(range(1, values.ndim))))
              for quantity, values in reference.items()}
     velocity_terms = norms["mass_matrix"] * (states["qd"] ** 2).sum(axis=1)
     norms["coriolis"] = np.maximum(norms["coriolis"], velocity_terms)
-    norms["gravity"] = np.where(norms["gravity"] > 0, norms["gravity"], norms["inverse_dynamics"])
+    norms["gravity"] = np.maximum(norms["gravity"], GRAVITY_FLOOR * norms["inverse_dynamics"])
     return norms
 
 
@@ -91,7 +95,9 @@ def test_urdf_arm_equals_pinocchio(name):
     conversion = convert(ROBOTS_SHARE / source, options)
     states = random_states(conversion.robot, seed=24)
     ours = casadi_values(build_model(conversion.robot).functions, states)
-    model, joints = pinocchio_chain(ROBOTS_SHARE / source, chain_names(conversion), conversion.chain.locked)
+    locked = {**dict(options.locks), **FOLLOWERS.get(name, {})}
+    assert conversion.chain.locked == locked
+    model, joints = pinocchio_chain(ROBOTS_SHARE / source, chain_names(conversion), locked)
     assert model.nv == conversion.robot.ndof
     assert_agree(ours, pinocchio_chain_values(model, joints, states), states, f"{name} from {source}")
 
@@ -103,7 +109,8 @@ def test_mjcf_arm_equals_mujoco(name, tmp_path):
     conversion = convert(mjcf, options)
     states = random_states(conversion.robot, seed=25)
     ours = casadi_values(build_model(conversion.robot).functions, states)
-    reference = mujoco_chain_values(mjcf, chain_names(conversion), conversion.chain.locked, states)
+    assert conversion.chain.locked == dict(options.locks)
+    reference = mujoco_chain_values(mjcf, chain_names(conversion), dict(options.locks), states)
     assert_agree(ours, reference, states, f"{name} from the MJCF of {source}")
 
 
