@@ -231,3 +231,30 @@ def test_a_removed_branch_leaves_the_chain_without_its_mass(tmp_path):
     without = convert(path, ImportOptions(tip="fore", removed=("hand",))).robot
     assert with_hand.links[0].mass == pytest.approx(without.links[0].mass + 0.2, rel=1e-15)
     assert [link.mass for link in without.links] == [1.5, 0.8]
+
+
+def test_rounded_right_angles_stay_as_given_with_a_warning_that_measures_them():
+    """The UR5's URDF writes pi/2 as 1.57079632679: the model follows the file (alpha is not
+    pi/2), the warning names the rounded origins and the torque change of reading them exactly,
+    and that change is what Pinocchio sees between the file and the file with exact angles."""
+    from gen.urdf_models import UR5_URDF, ur5_urdf_model
+
+    followed = convert(UR5_URDF)
+    (warning,) = followed.robot.warnings
+    assert warning.field == "joint 'shoulder_lift_joint'.origin"
+    assert "right angles rounded in the file (up to 4.9e-12 off)" in warning.reason
+    assert "the model follows the file" in warning.reason
+    change = float(warning.reason.split("differ by up to ")[1].split(" ")[0])
+    states = random_states(followed.robot, seed=9)
+    raw, exact = (pinocchio_chain_values(model, list(range(1, 7)), states)
+                  for model in (pinocchio_chain(UR5_URDF, [f"{j}_joint" for j in (
+                      "shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")], {})[0],
+                                ur5_urdf_model()))
+    seen = (np.linalg.norm(raw["inverse_dynamics"] - exact["inverse_dynamics"], axis=1)
+            / np.linalg.norm(exact["inverse_dynamics"], axis=1)).max()
+    assert 1e-12 < change and seen / 10 < change < seen * 10
+    assert float(followed.robot.links[1].theta) == pytest.approx(-4.9e-12, rel=0.01)  # the file's rounding
+    exact_reading = convert(UR5_URDF, ImportOptions(exact_right_angles=True))
+    assert "read as exact right angles (--exact-right-angles): the model deviates from the file" in \
+        str(exact_reading.robot.warnings[0])
+    assert {str(link.theta) for link in exact_reading.robot.links} == {"0"}

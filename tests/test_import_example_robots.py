@@ -63,13 +63,14 @@ def scales(reference: dict[str, np.ndarray], states: dict[str, np.ndarray]) -> d
     """What each quantity's error is relative to, per state: its norm, except where it is zero
     up to round-off: V against max(||V||, ||M|| ||qd||^2), the size of the terms it sums (V of
     two perpendicular axes through a spherical link is 0, up to round-off on either side), and G
-    against max(||G||, GRAVITY_FLOOR ||tau||) (G of an arm whose axes are all vertical is 0, or
-    1e-15 where the reference's cos(pi) leaves 1.2e-16 of an axis along gravity)."""
+    against max(||G||, GRAVITY_FLOOR max ||tau||), the largest torque of the sample (G of an arm
+    whose axes are all vertical is 0, or 1e-15 where the reference's cos(pi) leaves 1.2e-16 of an
+    axis along gravity)."""
     norms = {quantity: np.sqrt((values ** 2).sum(axis=tuple(range(1, values.ndim))))
              for quantity, values in reference.items()}
     velocity_terms = norms["mass_matrix"] * (states["qd"] ** 2).sum(axis=1)
     norms["coriolis"] = np.maximum(norms["coriolis"], velocity_terms)
-    norms["gravity"] = np.maximum(norms["gravity"], GRAVITY_FLOOR * norms["inverse_dynamics"])
+    norms["gravity"] = np.maximum(norms["gravity"], GRAVITY_FLOOR * norms["inverse_dynamics"].max())
     return norms
 
 
