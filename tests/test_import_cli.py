@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import hashlib
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -51,6 +52,7 @@ CORPUS = {
     "not_a_robot.urdf": ("file", "not a URDF"),
     "no_moving_joint.urdf": ("link 'base'", "no moving joint"),
     "bad_number.urdf": ("file", "not a valid URDF"),
+    "missing_inertial.urdf": ("link 'fore'", "the joint would move no mass"),
     "loop.xml": ("equality 'closure'", "closed loop"),
     "ball_on_chain.xml": ("joint 'elbow'", "is spherical and on the chain"),
     "does_not_compile.xml": ("file", "MuJoCo cannot compile it"),
@@ -258,3 +260,14 @@ def test_rounded_right_angles_stay_as_given_with_a_warning_that_measures_them():
     assert "read as exact right angles (--exact-right-angles): the model deviates from the file" in \
         str(exact_reading.robot.warnings[0])
     assert {str(link.theta) for link in exact_reading.robot.links} == {"0"}
+
+
+def test_angles_within_round_off_of_a_multiple_of_pi_over_12_are_written_exactly():
+    """gen.importer.robot_file.angle: round-off (1e-14) from k*pi/12 gives the exact string;
+    the UR URDFs' 12-digit pi/2 stays a number."""
+    from gen.importer.robot_file import angle
+
+    assert angle(math.nextafter(math.pi / 2, 4)) == "pi/2" and angle(-math.pi / 2 - 3e-15) == "-pi/2"
+    assert angle(math.pi / 4 * (1 + 1e-15)) == "pi/4" and angle(2 * math.pi / 3) == "2*pi/3"
+    assert angle(math.pi) == "pi" and angle(1e-15) == 0.0
+    assert angle(1.57079632679) == 1.57079632679 and angle(0.3) == 0.3

@@ -10,6 +10,9 @@ joints move merged into its links.
 - Link i of the chain is the child of moving joint i plus every link rigidly attached to it
   (fixed and locked joints, side branches, and past the tip): their masses, COMs and tensors
   are merged exactly (parallel-axis theorem). A moving joint there is refused unless locked.
+  Links without inertial data are massless, but the last joint must move one that has some
+  (an explicit zero mass is an idealisation the robot file warns about; a missing one is an
+  omission).
 - What hangs off the links before the first moving joint belongs to the fixed base and plays no
   part in the dynamics (the other arm of a dual-arm robot, a mobile base's wheels).
 - Everything is expressed in the base link's frame with every chain joint at 0 and every locked
@@ -93,6 +96,11 @@ def select_chain(tree: Tree, base: str | None = None, tip: str | None = None, lo
         _check_chain_joint(tree, joint)
     poses = _poses(tree, base, cut, locked)
     bodies = _bodies(tree, chain_joints, cut, poses, moving, locked)
+    if not bodies[-1].links:
+        last = chain_joints[-1]
+        raise tree.error(link_element(last.child), f"has no <inertial>, nor has anything joint {last.name!r} moves: "
+                                                   "the joint would move no mass (give the link its inertial, or "
+                                                   "end the chain before the joint)")
     _check_couplings(tree, chain_joints, bodies)
     gravity = _base_rotation(tree, base, locked, warnings).T @ tree.gravity
     joints = tuple(ChainJoint(joint, poses[joint.child], poses[joint.child][:3, :3] @ joint.axis, body)

@@ -4,7 +4,8 @@ Numbers are written so that the file is the conversion's result to the last bit 
 differences below round-off (ROUNDOFF relative to the robot's size, its heaviest tensor entry or
 |g|) are written as exact zeros, angles within ROUNDOFF of a multiple of pi/12 as the exact
 'k*pi/n', and every other number as the shortest decimal within 2 units in the last place of the
-computed double (0.10915 rather than 0.10915000000000001). The file's comments name the source
+computed double or within 1e-16 of the scale it was computed at (0.10915 rather than
+0.10915000000000001). The file's comments name the source
 (file name and SHA-256), the command, the chain, what was merged, locked and removed, and the
 table with each row's joint and zero offset.
 """
@@ -21,7 +22,7 @@ from gen.importer.dh import DhTable
 from gen.importer.right_angles import ROUNDOFF
 
 ANGLE_STEP = 12  # exact angles are multiples of pi/12
-TIDY = ROUNDOFF / 10  # a computed number may be written this much (relative to its scale) off
+TIDY = ROUNDOFF / 100  # a computed number may be written this much (relative to its scale) off
 HEADINGS = {
     "modified": ("alpha_{i-1}", "a_{i-1}", "theta_i", "d_i"),
     "standard": ("theta_i", "d_i", "a_i", "alpha_i"),
