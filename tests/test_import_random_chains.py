@@ -91,12 +91,13 @@ def chains(draw) -> tuple[str, int]:
         joints.append(f'<joint name="j{i + 1}" type="{kinds[-1]}"><parent link="{parent}"/><child link="l{count}"/>'
                       f'{draw(origins())}<axis xyz="{axis}"/>{limit}</joint>')
         parent = f"l{count}"
+    last_body = len(links) - 1  # the last moving joint's link, and the tool if there is one
     if draw(st.booleans()):  # a tool after the tip
         count += 1
         links.append(f'<link name="l{count}">{draw(inertials())}</link>')
         joints.append(f'<joint name="tool" type="fixed"><parent link="{parent}"/><child link="l{count}"/>'
                       f'{draw(origins())}</joint>')
-    if "<mass" not in "".join(links[-2:]):  # the last joint moves something
+    if "<mass" not in "".join(links[last_body:]):  # the last joint moves a link with an inertial
         links[-1] = links[-1].replace("</link>", '<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" '
                                                  'iyy="0.02" iyz="0" izz="0.02"/></inertial></link>')
     return '<robot name="random">' + "".join(links + joints) + "</robot>", moving
