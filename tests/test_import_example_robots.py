@@ -117,13 +117,15 @@ def test_mjcf_arm_equals_mujoco(name, tmp_path):
 
 def test_the_urdf_and_its_mjcf_give_the_same_dh_table(tmp_path):
     """The UR5's URDF (its right angles read exactly) and the MJCF MuJoCo writes from it (whose
-    quaternions are exact right angles once normalised) give the same joints, rows and offsets."""
+    quaternions are exact right angles once normalised) give the same joints, angles and offsets,
+    and lengths equal to round-off (rpy matrices on one side, MuJoCo's quaternions on the other)."""
     urdf = ROBOTS_SHARE / ARMS["ur5"][0]
     from_urdf = convert(urdf, ImportOptions(exact_right_angles=True)).robot
     from_mjcf = convert(mjcf_from_urdf(urdf, tmp_path), ImportOptions()).robot
-    geometry = [[(link.joint, link.a, link.alpha, link.d, link.theta) for link in robot.links]
-                for robot in (from_urdf, from_mjcf)]
-    assert geometry[0] == geometry[1]
+    assert [(link.joint, link.alpha, link.theta) for link in from_urdf.links] == \
+        [(link.joint, link.alpha, link.theta) for link in from_mjcf.links]
+    lengths = [[(link.a, link.d) for link in robot.links] for robot in (from_urdf, from_mjcf)]
+    np.testing.assert_allclose(lengths[0], lengths[1], rtol=1e-15, atol=1e-16)  # different arithmetic, same lengths
 
 
 @pytest.mark.parametrize("urdf", sorted(path.relative_to(ROBOTS_SHARE).as_posix() for path in ROBOTS_SHARE.rglob("*.urdf")))
