@@ -8,6 +8,9 @@
   at its locked value (or qpos0) with zero velocity and acceleration; `mj_fullM`, `mj_rne`,
   and `qfrc_bias` of a copy with gravity switched off (V) and at zero velocity (G).
 
+Both also give `gravity_terms`, the largest ||G|| with gravity of the same magnitude turned along
+x, y or z: the size of the terms G sums, against which a G that is 0 up to round-off is measured.
+
 Neither uses gen: the states are plain arrays, the joints are matched by name.
 V is computed directly (inverse dynamics at zero acceleration without gravity), not as
 nonLinearEffects - G, whose cancellation would cost the reference its last digits.
@@ -51,8 +54,13 @@ def pinocchio_chain_values(model: pin.Model, joints: list[int], states: dict[str
     still = model.copy()
     still.gravity.linear = np.zeros(3)
     still_data = still.createData()
+    turned = []  # gravity of the same magnitude along x, y and z: the size of G's terms
+    for axis in np.eye(3):
+        copy = model.copy()
+        copy.gravity.linear = axis * np.linalg.norm(model.gravity.linear)
+        turned.append((copy, copy.createData()))
     v = [model.joints[joint].idx_v for joint in joints]
-    values = {"mass_matrix": [], "coriolis": [], "gravity": [], "inverse_dynamics": []}
+    values = {"mass_matrix": [], "coriolis": [], "gravity": [], "inverse_dynamics": [], "gravity_terms": []}
     for q_chain, qd_chain, qdd_chain in zip(states["q"], states["qd"], states["qdd"]):
         q, qd, qdd = pin.neutral(model), np.zeros(model.nv), np.zeros(model.nv)
         for joint, value in zip(joints, q_chain):
@@ -61,6 +69,8 @@ def pinocchio_chain_values(model: pin.Model, joints: list[int], states: dict[str
         mass = pin.crba(model, data, q)
         values["mass_matrix"].append((np.triu(mass) + np.triu(mass, 1).T)[np.ix_(v, v)])
         values["gravity"].append(pin.computeGeneralizedGravity(model, data, q)[v])
+        values["gravity_terms"].append(max(np.linalg.norm(pin.computeGeneralizedGravity(copy, copy_data, q)[v])
+                                           for copy, copy_data in turned))
         values["coriolis"].append(pin.rnea(still, still_data, q, qd, np.zeros(model.nv))[v])
         values["inverse_dynamics"].append(pin.rnea(model, data, q, qd, qdd)[v])
     return {quantity: np.array(rows) for quantity, rows in values.items()}
@@ -90,15 +100,20 @@ def mujoco_chain_values(mjcf: Path, chain: list[str], locked: dict[str, float],
     still = mujoco.MjModel.from_xml_path(str(mjcf))
     still.opt.gravity[:] = 0.0
     data, still_data = mujoco.MjData(model), mujoco.MjData(still)
+    turned = []  # gravity of the same magnitude along x, y and z: the size of G's terms
+    for axis in np.eye(3):
+        copy = mujoco.MjModel.from_xml_path(str(mjcf))
+        copy.opt.gravity[:] = axis * np.linalg.norm(model.opt.gravity)
+        turned.append((copy, mujoco.MjData(copy)))
     ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) for name in chain]
     assert min(ids) >= 0, f"a chain joint is not in {mjcf}"
     qpos = [int(model.jnt_qposadr[j]) for j in ids]
     dofs = [int(model.jnt_dofadr[j]) for j in ids]
     held = {int(model.jnt_qposadr[j]): value for name, value in locked.items()
             if (j := mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)) >= 0}
-    values = {"mass_matrix": [], "coriolis": [], "gravity": [], "inverse_dynamics": []}
+    values = {"mass_matrix": [], "coriolis": [], "gravity": [], "inverse_dynamics": [], "gravity_terms": []}
     for q, qd, qdd in zip(states["q"], states["qd"], states["qdd"]):
-        for d in (data, still_data):
+        for d in (data, still_data, *(copy_data for _, copy_data in turned)):
             d.qpos[:] = model.qpos0
             for address, value in held.items():
                 d.qpos[address] = value
@@ -109,6 +124,9 @@ def mujoco_chain_values(mjcf: Path, chain: list[str], locked: dict[str, float],
         mujoco.mj_fullM(model, data, mass)
         values["mass_matrix"].append(mass[np.ix_(dofs, dofs)])
         values["gravity"].append(data.qfrc_bias[dofs].copy())
+        for copy, copy_data in turned:
+            mujoco.mj_forward(copy, copy_data)
+        values["gravity_terms"].append(max(np.linalg.norm(copy_data.qfrc_bias[dofs]) for _, copy_data in turned))
         still_data.qvel[dofs] = qd
         mujoco.mj_forward(still, still_data)
         values["coriolis"].append(still_data.qfrc_bias[dofs].copy())

@@ -72,7 +72,9 @@ def test_usage():
     assert result.returncode == 0
     words = " ".join(result.stdout.split())
     assert words.startswith("usage: python -m gen [-h] [--out DIR] [--check] [--runtime-parameters] [--drives] "
-                            "[--derivation {recursive,trace}] [--precision {double,float}] [--strict] NAME|FILE")
+                            "[--derivation {recursive,trace}] [--precision {double,float}] [--strict] [--tip LINK] "
+                            "[--base LINK] [--lock JOINT=VALUE] [--remove LINK] [--convention {standard,modified}] "
+                            "[--name NAME] [--exact-right-angles] [--coulomb-width W] [--explain] NAME|FILE")
     assert "exit status: 0 written or up to date; 1 --check found differences; 2 bad robot file" in words
 
 
@@ -257,8 +259,8 @@ def test_drives_and_trace_derivation_folders(tmp_path):
     result = run_gen("planar2", "--derivation", "trace", "--out", tmp_path)
     assert result.returncode == 0, result.stderr
     assert sorted(p.name for p in (tmp_path / "planar2_trace").iterdir()) == sorted(file_names("planar2_trace", QUANTITIES))
-    result = run_gen("panda", "--drives", "--out", tmp_path / "none")
+    result = run_gen("ur5", "--drives", "--out", tmp_path / "none")
     assert (result.returncode, result.stdout) == (2, "")
-    assert result.stderr == (f"error: {load('panda').source}: link: the drive model (--drives) needs rotor_inertia, "
+    assert result.stderr == (f"error: {load('ur5').source}: link: the drive model (--drives) needs rotor_inertia, "
                              "viscous or coulomb on some link; the file gives none\n")
     assert not (tmp_path / "none").exists()

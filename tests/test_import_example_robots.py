@@ -24,7 +24,6 @@ from gen.model import QUANTITIES, build_model
 from gen.robot import RobotFileError
 
 RELATIVE = 1e-12
-GRAVITY_FLOOR = 1e-3
 PANDA = "panda_description/urdf/panda.urdf"
 BAXTER = "baxter_description/urdf/baxter.urdf"
 ARMS = {
@@ -60,17 +59,16 @@ MJCF_ARMS["baxter_left"] = (BAXTER, ImportOptions(tip="left_wrist", locks=(("l_g
 
 
 def scales(reference: dict[str, np.ndarray], states: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """What each quantity's error is relative to, per state: its norm, except where it is zero
-    up to round-off: V against max(||V||, ||M|| ||qd||^2), the size of the terms it sums (V of
-    two perpendicular axes through a spherical link is 0, up to round-off on either side), and G
-    against max(||G||, GRAVITY_FLOOR max ||tau||), the largest torque of the sample (G of an arm
-    whose axes are all vertical is 0, or 1e-15 where the reference's cos(pi) leaves 1.2e-16 of an
-    axis along gravity)."""
-    norms = {quantity: np.sqrt((values ** 2).sum(axis=tuple(range(1, values.ndim))))
-             for quantity, values in reference.items()}
+    """What each quantity's error is relative to, per state: its norm, or where that is smaller,
+    the size of the terms it sums: V against max(||V||, ||M|| ||qd||^2) (V of two perpendicular
+    axes through a spherical link is 0 up to round-off on either side), G against max(||G||,
+    gravity_terms) (G of an arm whose axes are vertical is 0, or 1e-16 where the reference's
+    cos(pi/2) leaves 6e-17 of an axis along gravity)."""
+    norms = {quantity: np.sqrt((reference[quantity] ** 2).sum(axis=tuple(range(1, reference[quantity].ndim))))
+             for quantity in QUANTITIES}
     velocity_terms = norms["mass_matrix"] * (states["qd"] ** 2).sum(axis=1)
     norms["coriolis"] = np.maximum(norms["coriolis"], velocity_terms)
-    norms["gravity"] = np.maximum(norms["gravity"], GRAVITY_FLOOR * norms["inverse_dynamics"].max())
+    norms["gravity"] = np.maximum(norms["gravity"], reference["gravity_terms"])
     return norms
 
 
