@@ -79,8 +79,10 @@ def assert_agree(ours: dict[str, np.ndarray], reference: dict[str, np.ndarray], 
     worst = {}
     for quantity in QUANTITIES:
         difference = ours[quantity] - reference[quantity]
-        worst[quantity] = float((np.sqrt((difference ** 2).sum(axis=tuple(range(1, difference.ndim))))
-                                 / scale[quantity]).max())
+        norm = np.sqrt((difference ** 2).sum(axis=tuple(range(1, difference.ndim))))
+        # where the quantity has no terms at all (G of a link whose COM is on its axis), exactly 0 on both sides
+        relative = np.divide(norm, scale[quantity], out=np.where(norm == 0, 0.0, np.inf), where=scale[quantity] > 0)
+        worst[quantity] = float(relative.max())
     assert all(error <= RELATIVE for error in worst.values()), f"{what}: max relative errors {worst} (limit {RELATIVE})"
 
 
