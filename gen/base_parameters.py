@@ -116,11 +116,12 @@ class _Candidate:
 def base_parameters(robot: Robot, drives: bool = False) -> BaseParameters:
     """The base parameters of `robot` (with the drive parameters if `drives`); see the module
     docstring. Cached per robot file and variant."""
-    return _base_parameters(robot, drives)
+    return _base_parameters(robot, drives, str(robot.source))
 
 
 @lru_cache(maxsize=32)
-def _base_parameters(robot: Robot, drives: bool) -> BaseParameters:
+def _base_parameters(robot: Robot, drives: bool, source: str) -> BaseParameters:
+    """(`source` is part of the key: Robots compare equal without it, and the warnings name it.)"""
     candidates = _candidates(robot, drives)
     stacked = _stacked_regressor(robot, drives, candidates)
     kept, combinations, unclear = _independent_columns(stacked)

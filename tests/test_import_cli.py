@@ -271,3 +271,18 @@ def test_angles_within_round_off_of_a_multiple_of_pi_over_12_are_written_exactly
     assert angle(math.pi / 4 * (1 + 1e-15)) == "pi/4" and angle(2 * math.pi / 3) == "2*pi/3"
     assert angle(math.pi) == "pi" and angle(1e-15) == 0.0
     assert angle(1.57079632679) == 1.57079632679 and angle(0.3) == 0.3
+
+
+def test_equal_robots_from_two_files_keep_their_own_file_names(tmp_path):
+    """Robots compare equal whatever file they come from (a converted source and its robot file
+    do), but what names the file must not be shared: the base parameters (cached per robot),
+    whose warnings name it, are kept apart per file."""
+    from gen.base_parameters import base_parameters
+
+    first, second = tmp_path / "a.toml", tmp_path / "b.toml"
+    for path in (first, second):
+        path.write_text((Path(__file__).parents[1] / "gen" / "robots" / "planar2.toml").read_text())
+    robots = [load(first), load(second)]
+    assert robots[0] == robots[1]
+    assert base_parameters(robots[0]) is not base_parameters(robots[1])
+    assert base_parameters(robots[0]) is base_parameters(load(first))
