@@ -22,7 +22,6 @@ import hashlib
 import math
 import os
 import re
-import stat
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,8 +29,15 @@ from pathlib import Path
 import numpy as np
 import sympy as sp
 
+from gen.files import MEBIBYTE, UnreadableFile, one_line, read_bytes
+
 ROBOTS_DIR = Path(__file__).parent / "robots"
-NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]*\Z")
+NAME_PATTERN = re.compile(r"[a-z](?:_?[a-z0-9])*\Z")
+"""A robot's name: lower-case letters, digits and single underscores, starting with a letter and
+not ending with an underscore. It prefixes C identifiers and CasADi function names
+(NAME_mass_matrix), and CasADi refuses a function name with a double underscore."""
+NAME_RULE = "[a-z][a-z0-9_]* without '__' or a trailing '_'"
+MAX_FILE_BYTES = MEBIBYTE  # a 7-link robot file is 5 KiB
 CONVENTIONS = ("standard", "modified")
 JOINT_TYPES = ("revolute", "prismatic")
 ANGLE_PATTERN = re.compile(r"\s*([+-]?)\s*(?:(\d+)\s*\*\s*)?pi\s*(?:/\s*(\d+))?\s*\Z")
@@ -68,7 +74,7 @@ class RobotFileError(ValueError):
 
     def __init__(self, path: Path | str, field_name: str, reason: str):
         self.path, self.field, self.reason = str(path), field_name, reason
-        super().__init__(_one_line(f"{path}: {field_name}: {reason}"))
+        super().__init__(one_line(f"{path}: {field_name}: {reason}"))
 
 
 @dataclass(frozen=True)
@@ -81,7 +87,7 @@ class RobotFileWarning:
     reason: str
 
     def __str__(self) -> str:
-        return _one_line(f"{self.path}: {self.field}: {self.reason}")
+        return one_line(f"{self.path}: {self.field}: {self.reason}")
 
     def error(self) -> RobotFileError:
         """The same finding as an error (for strict validation)."""
@@ -92,12 +98,6 @@ def raise_if_strict(warnings: tuple[RobotFileWarning, ...], strict: bool) -> Non
     """Strict validation: the first warning, if any, becomes a RobotFileError."""
     if strict and warnings:
         raise warnings[0].error()
-
-
-def _one_line(text: str) -> str:
-    """`text` with every non-printable character (newlines, a file name's undecodable bytes)
-    escaped, so that a message is always one line."""
-    return "".join(char if char.isprintable() else repr(char)[1:-1] for char in text)
 
 
 def _shown(value: str) -> str:
@@ -187,10 +187,18 @@ def resolve(name_or_path: str) -> Path:
     return Path(name_or_path)
 
 
+def shipped_robots() -> list[str]:
+    """The names of the shipped robot files (gen/robots/NAME.toml)."""
+    return sorted(path.stem for path in ROBOTS_DIR.glob("*.toml"))
+
+
 def load(name_or_path: str | Path, strict: bool = False) -> Robot:
     """Read and validate a robot file; raise RobotFileError naming file, field and reason.
     Physically odd values are listed in `Robot.warnings`, or raised if `strict`."""
     path = resolve(str(name_or_path))
+    if not os.path.lexists(path):
+        raise RobotFileError(path, "file", f"No such file or directory (give a robot file, or a shipped robot: "
+                                           f"{', '.join(shipped_robots())})")
     raw = _read(path)
     try:
         text = raw.decode("utf-8").removeprefix("\ufeff")  # a byte-order mark is allowed
@@ -207,32 +215,12 @@ def load(name_or_path: str | Path, strict: bool = False) -> Robot:
 
 
 def _read(path: Path) -> bytes:
-    """The bytes of a regular file. The path must be UTF-8 (generated files record it), and a
-    FIFO, device or directory is refused without waiting on it (opened non-blocking)."""
+    """The bytes of a regular file of at most MAX_FILE_BYTES with a UTF-8 path (generated files
+    record it; gen.files.read_bytes: a FIFO, device or directory is refused without waiting on it)."""
     try:
-        str(path).encode("utf-8")
-    except UnicodeEncodeError:
-        raise RobotFileError(path, "file", "the path is not valid UTF-8 (generated files record it)") from None
-    try:
-        descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
-    except OSError as error:
-        raise RobotFileError(path, "file", error.strerror or str(error)) from None
-    try:
-        mode = os.fstat(descriptor).st_mode
-        if not stat.S_ISREG(mode):
-            raise RobotFileError(path, "file", f"not a regular file ({_file_kind(mode)})")
-        with open(descriptor, "rb", closefd=False) as file:
-            return file.read()
-    except OSError as error:
-        raise RobotFileError(path, "file", error.strerror or str(error)) from None
-    finally:
-        os.close(descriptor)
-
-
-def _file_kind(mode: int) -> str:
-    kinds = {stat.S_ISDIR: "a directory", stat.S_ISFIFO: "a FIFO", stat.S_ISCHR: "a character device",
-             stat.S_ISBLK: "a block device", stat.S_ISSOCK: "a socket"}
-    return next((kind for test, kind in kinds.items() if test(mode)), "not a plain file")
+        return read_bytes(path, MAX_FILE_BYTES)
+    except UnreadableFile as error:
+        raise RobotFileError(path, "file", error.reason) from None
 
 
 def _parse(path: Path, data: dict, sha256: str) -> Robot:
@@ -243,7 +231,8 @@ def _parse(path: Path, data: dict, sha256: str) -> Robot:
     if len(name) > NAME_MAX_LENGTH:
         raise RobotFileError(path, "name", f"must have at most {NAME_MAX_LENGTH} characters, got {len(name)} ({_shown(name)})")
     if not NAME_PATTERN.match(name):
-        raise RobotFileError(path, "name", f"{_shown(name)} is not a C identifier of the form [a-z][a-z0-9_]*")
+        raise RobotFileError(path, "name", f"{_shown(name)} is not a C identifier of the form {NAME_RULE} "
+                                            "(CasADi refuses such function names)")
     convention = fields.choice(data, "convention", CONVENTIONS)
     gravity = fields.vector(data, "gravity", 3)
     _check_gravity(fields, gravity)

@@ -18,7 +18,7 @@ import gen.emit.folder
 from gen.__main__ import main
 from gen.emit import file_names
 from gen.model import QUANTITIES, TERMS
-from gen.robot import load
+from gen.robot import load, shipped_robots
 
 ROBOTS = Path(__file__).parent / "robots"
 
@@ -141,7 +141,8 @@ def test_bad_robot_files_give_one_line_and_exit_2(case, old, new, field, reason,
 def test_a_missing_robot_file_is_a_one_line_error(tmp_path):
     result = run_gen(tmp_path / "nowhere.toml", "--out", tmp_path / "out")
     assert result.returncode == 2
-    assert result.stderr == f"error: {tmp_path / 'nowhere.toml'}: file: No such file or directory\n"
+    assert result.stderr == (f"error: {tmp_path / 'nowhere.toml'}: file: No such file or directory (give a robot "
+                             f"file, or a shipped robot: {', '.join(shipped_robots())})\n")
 
 
 def test_an_output_folder_that_is_a_file_is_a_one_line_error(tmp_path):

@@ -42,6 +42,8 @@ BAD_FILES = [
     ("long_name.toml", "name", "must have at most 39 characters, got 240"),
     ("not_utf8.toml", "file", "not UTF-8 text"),
     ("bad_name.toml", "name", "not a C identifier"),
+    ("double_underscore_name.toml", "name", "'two__link' is not a C identifier of the form [a-z][a-z0-9_]* without '__'"),
+    ("trailing_underscore_name.toml", "name", "'twolink_' is not a C identifier"),
     ("unknown_field.toml", "link[1].masss", "unknown field"),
     ("unknown_top_field.toml", "gravity_vector", "unknown field"),
     ("not_toml.toml", "file", "not valid TOML"),

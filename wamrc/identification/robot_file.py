@@ -10,14 +10,12 @@ link inertias and drive parameters, in the robot file's conventions (gen.robot):
 
 Numbers are written with Python's repr (the shortest text that reads back as the same double),
 so `gen.robot.load` of the written file gives the estimate to the last bit of the conversions.
-The file is written atomically: a temporary file in the target's folder, renamed over it.
+The file is written atomically (gen.files.write_atomically).
 """
 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import tomllib
 from pathlib import Path
 from typing import Sequence
@@ -25,12 +23,12 @@ from typing import Sequence
 import numpy as np
 
 from gen.drives import drive_kinds
+from gen.files import write_atomically  # noqa: F401 (the identification's writers import it from here)
 from gen.robot import PARAMETERS_PER_LINK, Robot, load
 
 FILES_DIR = Path(__file__).with_name("files")
 """Shipped robot files of the identification (wam7_friction: the simulated true arm)."""
 TOP_FIELDS = ("convention", "gravity", "coulomb_width")
-FILE_MODE = 0o644  # what a text editor's file gets (mkstemp's own is 0o600)
 KINEMATIC_FIELDS = ("joint", "a", "alpha", "d", "theta", "transmission", "limits", "effort", "velocity")
 
 
@@ -82,17 +80,3 @@ def _value(value: object) -> str:
     if isinstance(value, list):
         return "[" + ", ".join(_value(item) for item in value) + "]"
     raise TypeError(f"no TOML form for {type(value).__name__}")
-
-
-def write_atomically(path: Path, text: str) -> None:
-    """Write `text` to `path` through a temporary file in the same folder, renamed over `path`."""
-    path = Path(path)
-    handle, partial = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent if str(path.parent) else ".")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as file:
-            file.write(text)
-        os.chmod(partial, FILE_MODE)
-        os.replace(partial, path)
-    finally:
-        if os.path.exists(partial):
-            os.remove(partial)
