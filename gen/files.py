@@ -26,6 +26,7 @@ from pathlib import Path
 
 FILE_MODE = 0o644  # what a text editor's file gets (mkstemp's own is 0o600)
 KIBIBYTE, MEBIBYTE = 1 << 10, 1 << 20
+SHOWN_CHARACTERS = 40  # an echoed value (a name, a string, a list) is cut to this length
 
 
 class UnreadableFile(ValueError):
@@ -40,6 +41,12 @@ def one_line(text: str) -> str:
     """`text` with every non-printable character (newlines, a file name's undecodable bytes)
     escaped, so that a message is always one line."""
     return "".join(char if char.isprintable() else repr(char)[1:-1] for char in text)
+
+
+def shown(value: object) -> str:
+    """A value as echoed in a message: its repr, cut to SHOWN_CHARACTERS characters."""
+    text = repr(value)
+    return text if len(text) <= SHOWN_CHARACTERS else text[:SHOWN_CHARACTERS] + "..."
 
 
 def check_utf8_path(path: str | Path) -> None:
@@ -62,6 +69,8 @@ def size_text(count: int) -> str:
 def read_bytes(path: str | Path, limit: int) -> bytes:
     """The bytes of the regular file at `path`, at most `limit` of them (module docstring)."""
     check_utf8_path(path)
+    if "\0" in os.fspath(path):
+        raise UnreadableFile("the path contains a NUL character")
     try:
         descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
     except OSError as error:

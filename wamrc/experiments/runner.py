@@ -34,8 +34,10 @@ over its continuous torque (the robot file's effort) and over its velocity limit
 from __future__ import annotations
 
 import dataclasses
+import io
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -44,6 +46,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from gen.drives import drive_kinds, parameter_values
+from gen.files import MEBIBYTE, UnreadableFile, read_text, shown
 from gen.robot import PARAMETERS_PER_LINK, Robot, RobotFileError, load
 from wamrc.control.computed_torque import ComputedTorque
 from wamrc.control.firmware import CT, RC, FirmwareController
@@ -67,6 +70,14 @@ THESIS_CT = (64.0, 16.0)
 BOUND = 0.1
 """A steady-state tracking error above 0.1 rad (5.7 degrees) counts as a lost (unbounded) run."""
 TRAJECTORIES = {"A": trajectory_a, "B": trajectory_b}
+MAX_SAMPLE_VALUES = 10_000_000
+"""Controller samples x joints of one rollout: its dozen K x N signals then take at most ~1 GB."""
+MAX_PLANT_STEPS = 100_000_000
+"""Plant steps of one rollout (~5 min of MuJoCo at 3 us a step)."""
+MAX_CSV_BYTES = 64 * MEBIBYTE
+"""A CSV reference (one period of samples) is at most 64 MiB."""
+MAX_REFERENCE = 1e4
+"""|r| [rad or m] of a reference at most this (a position of 10,000 rad is a unit or typing error)."""
 
 
 @dataclass(frozen=True)
@@ -195,48 +206,72 @@ class Rollout:
 
 def resolve(spec: ExperimentSpec, robot: Robot | None = None) -> Resolved:
     """Check `spec` against its robot and compute everything the rollout needs; raises
-    ExperimentError naming the field."""
-    if robot is None:
-        try:
-            robot = load(spec.robot)
-        except RobotFileError as error:
-            raise spec.error("robot", f"unknown robot or bad robot file ({error})") from None
+    ExperimentError naming the field. Every check (`check`, then the reference's files and
+    values) comes before the one long computation, the gain design."""
+    robot = robot if robot is not None else load_robot(spec)
+    model = check(spec, robot)
     n = robot.ndof
-    if spec.sample_time < spec.plant.timestep or not _fits(spec.sample_time, spec.plant.timestep):
-        raise spec.error("sample_time", f"{spec.sample_time:g} s is not a multiple of the plant step "
-                                        f"{spec.plant.timestep:g} s")
-    if spec.duration < spec.sample_time:
-        raise spec.error("duration", f"{spec.duration:g} s is shorter than one sample ({spec.sample_time:g} s)")
-    imperfections = spec.imperfections
     trajectory, task_period, design_default, periodic_from = _trajectory(spec, robot)
     design_period = spec.controller.period or design_default
     where = "controller.period" if spec.controller.period else "reference.period"
     if not _fits(design_period, spec.sample_time):
         raise spec.error(where, f"L_Ref = {design_period:g} s is not a whole number of samples of "
                                 f"{spec.sample_time:g} s")
+    delay = corrected_delay(design_period, spec.controller.cutoff)
+    if spec.controller.gains == "design":
+        design_spec(spec, delay)  # the design's own checks, before anything is computed
     nticks = int(round(spec.duration / spec.sample_time))
     t = np.arange(nticks) * spec.sample_time
-    reference = Reference(*(np.ascontiguousarray(x, dtype=float) for x in trajectory(t)))
+    with np.errstate(all="ignore"):  # a reference that overflows is named by _check_reference
+        reference = Reference(*(np.ascontiguousarray(x, dtype=float) for x in trajectory(t)))
     if reference.position.shape != (nticks, n):
         raise spec.error("reference", f"gives {reference.position.shape[-1]} joints, {robot.name} has {n}")
-    _check_limits(spec, robot, t, reference.position)
-    repetitive = _law(spec, n)
-    delay = corrected_delay(design_period, spec.controller.cutoff)
+    _check_reference(spec, robot, t, reference)
+    effort = np.array([link.effort for link in robot.links], dtype=float) if spec.imperfections.saturation \
+        else np.full(n, np.inf)
+    options = PlantOptions(timestep=spec.plant.timestep, integrator=spec.plant.integrator, visual=False,
+                           rotor_inertia=spec.plant.rotor_inertia, joint_friction=spec.plant.joint_friction)
     gains = resolve_gains(spec, n, delay)
-    effort = np.full(n, np.inf)
-    if imperfections.saturation:
+    return Resolved(spec, robot, reference, periodic_from, task_period, design_period, _law(spec, n), gains, delay,
+                    _nominal_parameters(spec, model or robot), effort, options, model)
+
+
+def load_robot(spec: ExperimentSpec) -> Robot:
+    """The plant's robot file of `spec` (a shipped name or a path; gen.robot.load)."""
+    try:
+        return load(spec.robot)
+    except RobotFileError as error:
+        raise spec.error("robot", f"unknown robot or bad robot file ({error})") from None
+
+
+def check(spec: ExperimentSpec, robot: Robot) -> Robot | None:
+    """Every check of `spec` against `robot` that needs neither the reference nor the design:
+    the clock and the rollout's size, the laws and explicit gains, saturation, imperfections,
+    the plant's drive model and the controller's model file (returned; None: the plant's)."""
+    n = robot.ndof
+    if spec.sample_time < spec.plant.timestep or not _fits(spec.sample_time, spec.plant.timestep):
+        raise spec.error("sample_time", f"{spec.sample_time:g} s is not a multiple of the plant step "
+                                        f"{spec.plant.timestep:g} s")
+    if spec.duration < spec.sample_time:
+        raise spec.error("duration", f"{spec.duration:g} s is shorter than one sample ({spec.sample_time:g} s)")
+    samples = spec.duration / spec.sample_time
+    if samples * n > MAX_SAMPLE_VALUES:
+        raise spec.error("duration", f"{spec.duration:g} s at {spec.sample_time:g} s is {samples:.4g} samples of {n} "
+                                     f"joints, more than the {MAX_SAMPLE_VALUES:.0e} sample values a rollout may keep")
+    if spec.duration / spec.plant.timestep > MAX_PLANT_STEPS:
+        raise spec.error("plant.timestep", f"{spec.duration:g} s in steps of {spec.plant.timestep:g} s is "
+                                           f"{spec.duration / spec.plant.timestep:.4g} plant steps, more than "
+                                           f"{MAX_PLANT_STEPS:.0e}")
+    _law(spec, n)
+    resolve_gains(spec, n, None)
+    if spec.imperfections.saturation:
         missing = [i + 1 for i, link in enumerate(robot.links) if link.effort is None]
         if missing:
             raise spec.error("imperfections.saturation", f"link[{missing[0]}].effort is missing in "
                                                          f"{robot.source.name}")
-        effort = np.array([link.effort for link in robot.links], dtype=float)
     _check_imperfections(spec, robot)
     _check_plant_drives(spec, robot)
-    model = _controller_model(spec, robot)
-    options = PlantOptions(timestep=spec.plant.timestep, integrator=spec.plant.integrator, visual=False,
-                           rotor_inertia=spec.plant.rotor_inertia, joint_friction=spec.plant.joint_friction)
-    return Resolved(spec, robot, reference, periodic_from, task_period, design_period, repetitive, gains, delay,
-                    _nominal_parameters(spec, model or robot), effort, options, model)
+    return _controller_model(spec, robot)
 
 
 DH_FIELDS = ("joint", "a", "alpha", "d", "theta")
@@ -352,20 +387,42 @@ def _excitation(spec: ExperimentSpec, ndof: int):
 
 
 def _csv_reference(spec: ExperimentSpec, ndof: int) -> SampledPeriodicReference:
+    """The CSV reference's periodic spline: a regular file of at most MAX_CSV_BYTES, a header row,
+    then rows t, r_1 .. r_N."""
     path, period = spec.reference.csv, spec.reference.period
     try:
-        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError) as error:
-        raise spec.error("reference.csv", f"{path}: cannot read a CSV of numbers with a header row ({error})") from None
+        text = read_text(path, MAX_CSV_BYTES)
+    except UnreadableFile as error:
+        raise spec.error("reference.csv", f"{path}: {error.reason}") from None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # an empty file: numpy's "input contained no data"
+            table = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as error:
+        raise spec.error("reference.csv", f"{path}: cannot read a CSV of numbers with a header row "
+                                          f"({shown(str(error))})") from None
     if table.shape[1] != ndof + 1:
         raise spec.error("reference.csv", f"{path}: needs a column t and {ndof} joint columns, has {table.shape[1]}")
+    if not np.isfinite(table).all():
+        raise spec.error("reference.csv", f"{path}: every value must be finite")
     try:
         return SampledPeriodicReference(table[:, 0], table[:, 1:], period)
     except ValueError as error:
         raise spec.error("reference.csv", f"{path}: {error}") from None
 
 
-def _check_limits(spec: ExperimentSpec, robot: Robot, t: np.ndarray, position: np.ndarray) -> None:
+def _check_reference(spec: ExperimentSpec, robot: Robot, t: np.ndarray, reference: Reference) -> None:
+    """r, r', r'' finite, |r| at most MAX_REFERENCE, and r within every joint's limits."""
+    for name, values in zip(("position", "velocity", "acceleration"), reference):
+        bad = np.argwhere(~np.isfinite(values))
+        if bad.size:
+            k, j = bad[0]
+            raise spec.error("reference", f"joint {j + 1}'s {name} is {values[k, j]} at t = {t[k]:g} s")
+    k, j = np.unravel_index(np.argmax(np.abs(reference.position)), reference.position.shape)
+    if abs(reference.position[k, j]) > MAX_REFERENCE:
+        raise spec.error("reference", f"joint {j + 1} reaches {reference.position[k, j]:.4g} at t = {t[k]:g} s, "
+                                      f"beyond {MAX_REFERENCE:g} rad or m")
+    position = reference.position
     for j, link in enumerate(robot.links):
         if link.limits is None:
             continue
@@ -393,13 +450,14 @@ def _per_joint(spec: ExperimentSpec, key: str, value, n: int) -> np.ndarray:
     return np.array(values, dtype=float)
 
 
-def resolve_gains(spec: ExperimentSpec, n: int, delay: float) -> Gains:
+def resolve_gains(spec: ExperimentSpec, n: int, delay: float | None) -> Gains:
     """The per-joint gains of the experiment's controller: the thesis', updated by the design
-    (gains = "design") and by explicit numbers; `delay` is the RC's L [s]."""
+    (gains = "design") and by explicit numbers; `delay` is the RC's L [s] (None: the explicit
+    numbers are checked, the design is not run and the thesis' RC gains stand in for it)."""
     controller = spec.controller
     values = {"ct_kp": THESIS_CT[0], "ct_kd": THESIS_CT[1], "rc_kp": THESIS_GAINS.kp, "rc_kd": THESIS_GAINS.kd,
               "rc_krc": THESIS_GAINS.krc}
-    if controller.gains == "design":
+    if controller.gains == "design" and delay is not None:
         designed = designed_gains(controller.cutoff, delay, spec.sample_time, controller.design, spec)
         values.update(rc_kp=designed.kp, rc_kd=designed.kd, rc_krc=designed.krc)
     values.update(dict(controller.explicit))
@@ -422,6 +480,17 @@ def designed_gains(cutoff: float, delay: float, sample_time: float, options: tup
         raise spec.error("controller.gains", f"design: {error}") from None
 
 
+def design_spec(spec: ExperimentSpec, delay: float):
+    """The wamrc.design.lmi.DesignSpec of the experiment's gains = "design" (its options checked:
+    an ExperimentError naming controller.gains), without solving it."""
+    controller = spec.controller
+    own = loop_as_built(spec) if dict(controller.design).get("method") == "as-built" else None
+    try:
+        return _design_spec(controller.cutoff, delay, spec.sample_time, controller.design, own)
+    except ValueError as error:
+        raise spec.error("controller.gains", f"design: {error}") from None
+
+
 def loop_as_built(spec: ExperimentSpec) -> Implementation:
     """The experiment's sampled loop as the stability check models it
     (wamrc.design.stability.Implementation): its sample time, its actuator delay as latency and
@@ -435,16 +504,14 @@ def loop_as_built(spec: ExperimentSpec) -> Implementation:
                           velocity_cutoff=cutoff if velocity == "filtered" else None, sample_time=spec.sample_time)
 
 
-@lru_cache(maxsize=32)
-def _design(cutoff: float, delay: float, sample_time: float, options: tuple,
-            own: Implementation | None) -> RepetitiveGains:
-    """design_gains (wamrc.design.lmi) for the loop with `options` (beta, state_weight,
+def _design_spec(cutoff: float, delay: float, sample_time: float, options: tuple, own: Implementation | None):
+    """The DesignSpec (wamrc.design.lmi) of the loop with `options` (beta, state_weight,
     input_weight, method, gain_margin). The as-built method certifies REAL_LOOPS (1 kHz and
     500 Hz, one sample of latency, backward-difference velocity) and, unless it is one of them
     or the idealised loop (latency 0, exact velocity: always checked), the experiment's own
     loop as built `own`: the least input weight F whose gains decay at beta and keep the gain
     margin in every one of them (DesignSpec.as_built)."""
-    from wamrc.design.lmi import REAL_LOOPS, DesignSpec, design_gains
+    from wamrc.design.lmi import REAL_LOOPS, DesignSpec
     from wamrc.design.stability import LoopSpec
 
     settings = dict(options)
@@ -452,7 +519,16 @@ def _design(cutoff: float, delay: float, sample_time: float, options: tuple,
     if settings.get("method") == "as-built":
         ideal = own.latency == 0 and own.velocity == "exact"
         settings["implementations"] = REAL_LOOPS + (() if ideal or own in REAL_LOOPS else (own,))
-    return design_gains(DesignSpec(loop=loop, **settings)).gains
+    return DesignSpec(loop=loop, **settings)
+
+
+@lru_cache(maxsize=32)
+def _design(cutoff: float, delay: float, sample_time: float, options: tuple,
+            own: Implementation | None) -> RepetitiveGains:
+    """design_gains (wamrc.design.lmi) of `_design_spec`."""
+    from wamrc.design.lmi import design_gains
+
+    return design_gains(_design_spec(cutoff, delay, sample_time, options, own)).gains
 
 
 def _check_imperfections(spec: ExperimentSpec, robot: Robot) -> None:
@@ -481,8 +557,6 @@ def _check_imperfections(spec: ExperimentSpec, robot: Robot) -> None:
                              f"({spec.plant.timestep:g} s) and below half a sample ({spec.sample_time / 2:g} s)")
     if spec.plant.friction[1] and any(link.transmission is None for link in robot.links):
         raise spec.error("plant.friction", "d1 > 0 needs every link's transmission in the robot file (eq. 169)")
-    if imperfections.payload is not None and not all(math.isfinite(v) for v in imperfections.payload.inertia):
-        raise spec.error("imperfections.payload.inertia", "must be finite")
 
 
 def controller_config(controller: FirmwareController, resolved: Resolved):

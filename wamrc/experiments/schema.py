@@ -62,32 +62,55 @@
     # mass = 1.0                # [kg m^2] about the COM, in the last link's DH frame
 
 `load_experiment(path)` returns an `ExperimentSpec`; everything that needs the robot (joint
-count, limits, transmissions, effort) or the design is checked by
-wamrc.experiments.runner.resolve. A bad file raises ExperimentError, one line naming the file,
-the field and the reason.
+count, limits, transmissions, effort) is checked by wamrc.experiments.runner.resolve, before the
+design or the rollout starts. A bad file raises ExperimentError, one line naming the file, the
+field and the reason. The file must be a regular file of at most MAX_FILE_BYTES with a UTF-8
+path (gen.files.read_text: a FIFO, a device or a directory is refused without blocking); the
+CSV references, excitations and model files it names are read the same way. `name` (default:
+the file's stem, made safe by `safe_name`) names the output folder OUT/NAME, so it must match
+NAME_PATTERN: letters, digits and `_ . , = + -`, starting with a letter or digit, at most
+MAX_NAME_LENGTH characters (no `/`, `..` or NUL: the folder is always inside OUT). Every
+number is finite and at most MAX_MAGNITUDE in size (no integer of a thousand digits), the
+actuator delay at most MAX_ACTUATOR_DELAY samples and a harmonic number at most MAX_HARMONIC;
+the payload's inertia is a physical tensor (positive semi-definite, triangle inequality).
 """
 
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from gen.files import MEBIBYTE, UnreadableFile, one_line, read_text, shown
+from gen.robot import INERTIA_TOLERANCE, MAX_MAGNITUDE, principal_moments
 from wamrc.control.repetitive import SAMPLE_TIME, THESIS_CUTOFF
 from wamrc.experiments.imperfections import Imperfections, Payload
 from wamrc.plant.mjcf import INTEGRATORS
-from wamrc.trajectories import PeriodicReference
+from wamrc.trajectories import POL5_DURATION, PeriodicReference
 
 EXPERIMENTS_DIR = Path(__file__).with_name("files")
-"""The shipped experiment files (the thesis' Case 2 runs, the robustness study's base)."""
+"""The shipped experiment files (the thesis' Case 2 runs, the robustness study's base) and sweep
+files (named sweep_*.toml)."""
+SWEEP_PREFIX = "sweep_"
 LAWS = ("rc", "ct")
 GAIN_SOURCES = ("thesis", "design")
 GAIN_FIELDS = ("ct_kp", "ct_kd", "rc_kp", "rc_kd", "rc_krc")
 DESIGN_FIELDS = ("beta", "state_weight", "input_weight", "method", "gain_margin")
 PRECISIONS = ("double", "float")
 DESCRIPTIONS = ("D0", "D1", "D2", "D3")
+MAX_FILE_BYTES = MEBIBYTE
+"""An experiment or sweep file is at most 1 MiB (the shipped ones are below 1 KiB)."""
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.,=+-]*\Z")
+MAX_NAME_LENGTH = 64
+MAX_ACTUATOR_DELAY = 1000
+"""Samples (1 s at 1 kHz): the delay is a C int and a buffer of that many torques."""
+MAX_HARMONIC = 10_000
+"""The largest harmonic number k of a [[reference.joint]] (10 kHz at a 1 s period)."""
 
 
 class ExperimentError(ValueError):
@@ -95,7 +118,7 @@ class ExperimentError(ValueError):
 
     def __init__(self, source: Path | str | None, field_name: str, reason: str):
         self.source, self.field, self.reason = source, field_name, reason
-        super().__init__(f"{source or 'experiment'}: {field_name}: {reason}")
+        super().__init__(one_line(f"{source or 'experiment'}: {field_name}: {reason}"))
 
 
 @dataclass(frozen=True)
@@ -161,6 +184,24 @@ class ExperimentSpec:
         return replace(self, imperfections=replace(self.imperfections, **changes))
 
 
+def safe_name(text: str) -> str:
+    """`text` made a valid experiment name (NAME_PATTERN): every run of other characters becomes
+    one '_', leading punctuation is dropped, the result cut to MAX_NAME_LENGTH ("experiment" if
+    nothing is left)."""
+    name = re.sub(r"[^A-Za-z0-9_.,=+-]+", "_", text).lstrip("_.,=+-")[:MAX_NAME_LENGTH]
+    return name or "experiment"
+
+
+def check_name(name: str) -> str | None:
+    """Why `name` cannot be an experiment's name (an output folder inside OUT), or None."""
+    if len(name) > MAX_NAME_LENGTH:
+        return f"must have at most {MAX_NAME_LENGTH} characters, got {len(name)} ({shown(name)})"
+    if not NAME_PATTERN.match(name):
+        return (f"{shown(name)} is not a folder name of letters, digits and _ . , = + - starting with a letter or "
+                "digit (the output folder OUT/NAME)")
+    return None
+
+
 class _Table:
     """Typed reads of one TOML table, each failure an ExperimentError naming the dotted field."""
 
@@ -171,56 +212,79 @@ class _Table:
         return ExperimentError(self.source, self.prefix + key, reason)
 
     def known(self, keys: set[str] | tuple[str, ...]) -> None:
-        for key in self.data:
+        for key in sorted(self.data):
             if key not in keys:
-                raise self.error(key, f"unknown field (expected one of {sorted(keys)})")
+                raise self.error(key if len(key) <= 40 else shown(key), f"unknown field (expected one of {sorted(keys)})")
 
     def table(self, key: str) -> "_Table":
         value = self.data.get(key, {})
         if not isinstance(value, dict):
-            raise self.error(key, f"must be a table, got {value!r}")
+            raise self.error(key, f"must be a table, got {shown(value)}")
         return _Table(self.source, value, f"{self.prefix}{key}.")
+
+    def finite(self, key: str, value: object) -> float:
+        """`value` as a float if it is a TOML number (not a boolean), finite and at most
+        MAX_MAGNITUDE in size (checked before the conversion, so a huge integer is refused)."""
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                (isinstance(value, float) and not math.isfinite(value)):
+            raise self.error(key, f"must be a finite number, got {shown(value)}")
+        if abs(value) > MAX_MAGNITUDE:
+            size = f"{value:.3g}" if isinstance(value, float) else f"an integer of {len(str(abs(value)))} digits"
+            raise self.error(key, f"must be at most {MAX_MAGNITUDE:g} in magnitude, got {size}")
+        return float(value)
 
     def number(self, key: str, default: float | None = None, *, positive: bool = False,
                minimum: float | None = None, maximum: float | None = None) -> float | None:
         value = self.data.get(key, default)
         if value is None:
             return None
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise self.error(key, f"must be a finite number, got {value!r}")
-        if positive and not value > 0:
-            raise self.error(key, f"must be positive, got {value!r}")
-        if minimum is not None and value < minimum:
-            raise self.error(key, f"must be at least {minimum:g}, got {value!r}")
-        if maximum is not None and value > maximum:
-            raise self.error(key, f"must be at most {maximum:g}, got {value!r}")
-        return float(value)
+        number = self.finite(key, value)
+        if positive and not number > 0:
+            raise self.error(key, f"must be positive, got {shown(value)}")
+        if minimum is not None and number < minimum:
+            raise self.error(key, f"must be at least {minimum:g}, got {shown(value)}")
+        if maximum is not None and number > maximum:
+            raise self.error(key, f"must be at most {maximum:g}, got {shown(value)}")
+        return number
 
-    def integer(self, key: str, default: int | None = None, *, minimum: int = 0) -> int | None:
+    def integer(self, key: str, default: int | None = None, *, minimum: int = 0,
+                maximum: int | None = None) -> int | None:
         value = self.data.get(key, default)
         if value is None:
             return None
         if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise self.error(key, f"must be an integer >= {minimum}, got {value!r}")
+            raise self.error(key, f"must be an integer >= {minimum}, got {shown(value)}")
+        if value > (maximum if maximum is not None else MAX_MAGNITUDE):
+            limit = maximum if maximum is not None else f"{MAX_MAGNITUDE:g}"
+            raise self.error(key, f"must be at most {limit}, got {shown(value)}")
         return value
 
     def boolean(self, key: str, default: bool) -> bool:
         value = self.data.get(key, default)
         if not isinstance(value, bool):
-            raise self.error(key, f"must be true or false, got {value!r}")
+            raise self.error(key, f"must be true or false, got {shown(value)}")
         return value
 
     def choice(self, key: str, choices: tuple[str, ...], default: str | None) -> str | None:
         value = self.data.get(key, default)
-        if value is not None and value not in choices:
-            raise self.error(key, f"unknown value {value!r} (expected one of {list(choices)})")
+        if value is not None and (not isinstance(value, str) or value not in choices):
+            raise self.error(key, f"unknown value {shown(value)} (expected one of {list(choices)})")
         return value
 
     def string(self, key: str, default: str | None = None) -> str | None:
         value = self.data.get(key, default)
         if value is not None and (not isinstance(value, str) or not value):
-            raise self.error(key, f"must be a non-empty string, got {value!r}")
+            raise self.error(key, f"must be a non-empty string, got {shown(value)}")
         return value
+
+    def path(self, key: str, base: Path) -> Path | None:
+        """A file named by the experiment, relative to its folder: a non-empty string without NUL."""
+        value = self.string(key)
+        if value is None:
+            return None
+        if "\0" in value:
+            raise self.error(key, f"{shown(value)} contains a NUL character")
+        return base / value
 
     def numbers(self, key: str, length: int | None = None, *, positive: bool = False,
                 minimum: float | None = None) -> tuple[float, ...] | None:
@@ -229,39 +293,68 @@ class _Table:
             return None
         if not isinstance(value, list) or not value or (length is not None and len(value) != length):
             count = f"{length} numbers" if length is not None else "a non-empty list of numbers"
-            raise self.error(key, f"must be {count}, got {value!r}")
-        for item in value:
-            if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item) \
-                    or (positive and not item > 0) or (minimum is not None and item < minimum):
-                kind = "positive " if positive else (f">= {minimum:g} " if minimum is not None else "")
+            raise self.error(key, f"must be {count}, got {shown(value)}")
+        result = tuple(self.finite(f"{key}[{k}]", item) for k, item in enumerate(value))
+        for item in result:
+            if (positive and not item > 0) or (minimum is not None and item < minimum):
+                kind = "positive " if positive else f">= {minimum:g} "
                 raise self.error(key, f"every entry must be a finite {kind}number, got {item!r}")
-        return tuple(float(item) for item in value)
+        return result
 
-    def number_or_numbers(self, key: str) -> float | tuple[float, ...] | None:
+    def number_or_numbers(self, key: str, **bounds: Any) -> float | tuple[float, ...] | None:
         value = self.data.get(key)
-        return self.numbers(key) if isinstance(value, list) else self.number(key)
+        return self.numbers(key, **bounds) if isinstance(value, list) else self.number(key, **bounds)
 
 
 TOP_FIELDS = {"name", "robot", "duration", "sample_time", "log", "reference", "controller", "plant", "imperfections"}
 
 
+def shipped_experiments() -> list[str]:
+    """The names of the shipped experiment files (not the sweeps)."""
+    return sorted(path.stem for path in EXPERIMENTS_DIR.glob("*.toml") if not path.stem.startswith(SWEEP_PREFIX))
+
+
+def shipped_sweeps() -> list[str]:
+    """The names of the shipped sweep files (sweep_*.toml)."""
+    return sorted(path.stem for path in EXPERIMENTS_DIR.glob(f"{SWEEP_PREFIX}*.toml"))
+
+
+def shipped_path(path: str | Path, names: list[str], kind: str) -> Path:
+    """`path`, or the shipped file it names (a bare name, with or without .toml, that is not a
+    file here); a missing file is an ExperimentError listing the shipped `kind` files."""
+    path = Path(path)
+    stem = path.name.removesuffix(".toml")
+    if not path.exists() and len(path.parts) == 1:
+        if stem in names:
+            return EXPERIMENTS_DIR / f"{stem}.toml"
+        other = shipped_sweeps() if kind == "experiment" else shipped_experiments()
+        if stem in other:
+            command = "sweep" if kind == "experiment" else "run"
+            raise ExperimentError(path, "file", f"is a shipped {'sweep' if command == 'sweep' else 'experiment'} file, "
+                                                f"not {'an' if kind == 'experiment' else 'a'} {kind}: run it with "
+                                                f"python -m wamrc {command} {stem}")
+    if not path.exists() and not path.is_symlink():
+        raise ExperimentError(path, "file", f"No such file or directory (give {'an' if kind == 'experiment' else 'a'} "
+                                            f"{kind} file, or a shipped one: {', '.join(names)})")
+    return path
+
+
 def load_experiment(path: str | Path) -> ExperimentSpec:
     """Read an experiment file: a path, or the name of a shipped one (wamrc/experiments/files/NAME.toml)."""
-    path = Path(path)
-    if not path.exists() and (EXPERIMENTS_DIR / f"{path.name.removesuffix('.toml')}.toml").is_file() \
-            and len(path.parts) == 1:
-        path = EXPERIMENTS_DIR / f"{path.name.removesuffix('.toml')}.toml"
+    path = shipped_path(path, shipped_experiments(), "experiment")
     return parse_experiment(read_toml(path), path)
 
 
 def read_toml(path: Path) -> dict:
-    """The TOML document of an experiment or sweep file; ExperimentError naming the file if it
-    cannot be read or is not TOML."""
+    """The TOML document of an experiment or sweep file (module docstring: a regular file of at
+    most MAX_FILE_BYTES); ExperimentError naming the file if it cannot be read or is not TOML."""
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise ExperimentError(path, "file", error.strerror or str(error)) from None
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        return tomllib.loads(read_text(path, MAX_FILE_BYTES))
+    except UnreadableFile as error:
+        raise ExperimentError(path, "file", error.reason) from None
+    except RecursionError:
+        raise ExperimentError(path, "file", "not valid TOML (arrays or tables nested too deeply)") from None
+    except ValueError as error:  # tomllib.TOMLDecodeError, or an integer of over 4300 digits
         raise ExperimentError(path, "file", f"not valid TOML ({error})") from None
 
 
@@ -270,9 +363,15 @@ def parse_experiment(data: dict, source: Path | str = "experiment") -> Experimen
     top = _Table(source, data)
     top.known(TOP_FIELDS)
     base = Path(source).parent if isinstance(source, Path) else Path(".")
-    name = top.string("name", Path(source).stem if isinstance(source, Path) else "experiment")
+    name = top.string("name", safe_name(Path(source).stem) if isinstance(source, Path) else "experiment")
+    problem = check_name(name)
+    if problem:
+        raise top.error("name", problem)
+    robot = top.string("robot", "wam7")
+    if "\0" in robot:
+        raise top.error("robot", f"{shown(robot)} contains a NUL character")
     return ExperimentSpec(
-        name=name, robot=top.string("robot", "wam7"),
+        name=name, robot=robot,
         reference=_reference(top.table("reference"), base),
         controller=_controller(top.table("controller"), base),
         plant=_plant(top.table("plant")),
@@ -293,7 +392,7 @@ def _reference(table: _Table, base: Path) -> ReferenceSpec:
     if "excitation" in table.data:
         if "period" in table.data:
             raise table.error("period", "an excitation file gives its own period")
-        return ReferenceSpec(excitation=base / table.string("excitation"))
+        return ReferenceSpec(excitation=table.path("excitation", base))
     if "trajectory" in table.data:
         if "period" in table.data:
             raise table.error("period", "the thesis' trajectories have L_Ref = 1 s (use "
@@ -303,46 +402,51 @@ def _reference(table: _Table, base: Path) -> ReferenceSpec:
         period = table.number("period", positive=True)
         if period is None:
             raise table.error("period", "missing: a CSV reference needs its period [s]")
-        return ReferenceSpec(csv=base / table.string("csv"), period=period)
+        return ReferenceSpec(csv=table.path("csv", base), period=period)
     rows = table.data["joint"]
     if not isinstance(rows, list) or not all(isinstance(row, dict) for row in rows) or not rows:
         raise table.error("joint", "must be an array of tables [[reference.joint]]")
-    joints = []
-    for i, row in enumerate(rows):
-        joint = _Table(table.source, row, f"{table.prefix}joint[{i + 1}].")
-        joint.known({f.name for f in fields(PeriodicReference)})
-        harmonics = row.get("harmonics", [[1, 1.0, 0.0]])
-        if not isinstance(harmonics, list) or not all(isinstance(h, list) and len(h) == 3 for h in harmonics):
-            raise joint.error("harmonics", f"must be a list of [k, c_k, phi_k], got {harmonics!r}")
-        try:
-            joints.append(PeriodicReference(
-                period=joint.number("period", positive=True) or _missing(joint, "period"),
-                offset=joint.number("offset", 0.0), amplitude=joint.number("amplitude", 0.0),
-                harmonics=tuple(tuple(h) for h in harmonics),
-                offset_start=joint.number("offset_start"), oscillation_start=joint.number("oscillation_start"),
-                ramp_duration=joint.number("ramp_duration", 5.0, positive=True)))
-        except ValueError as error:
-            if isinstance(error, ExperimentError):
-                raise
-            raise joint.error("harmonics", str(error)) from None
     if "period" in table.data:
         raise table.error("period", "each [[reference.joint]] has its own period")
-    return ReferenceSpec(joints=tuple(joints))
+    return ReferenceSpec(joints=tuple(_joint(_Table(table.source, row, f"{table.prefix}joint[{i + 1}]."))
+                                      for i, row in enumerate(rows)))
 
 
-def _missing(table: _Table, key: str):
-    raise table.error(key, "missing")
+def _joint(joint: _Table) -> PeriodicReference:
+    """One [[reference.joint]]: period, offset, amplitude, harmonics [[k, c_k, phi_k], ...], the
+    blends' starts and ramp duration."""
+    joint.known({f.name for f in fields(PeriodicReference)})
+    period = joint.number("period", positive=True)
+    if period is None:
+        raise joint.error("period", "missing")
+    harmonics = joint.data.get("harmonics", [[1, 1.0, 0.0]])
+    if not isinstance(harmonics, list) or not harmonics:
+        raise joint.error("harmonics", f"must be a non-empty list of [k, c_k, phi_k], got {shown(harmonics)}")
+    triples = []
+    for i, harmonic in enumerate(harmonics):
+        where = f"harmonics[{i}]"
+        if not isinstance(harmonic, list) or len(harmonic) != 3:
+            raise joint.error(where, f"must be [k, c_k, phi_k], got {shown(harmonic)}")
+        k = harmonic[0]
+        if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= MAX_HARMONIC:
+            raise joint.error(where, f"k must be an integer from 1 to {MAX_HARMONIC}, got {shown(k)}")
+        triples.append((k, joint.finite(where, harmonic[1]), joint.finite(where, harmonic[2])))
+    return PeriodicReference(period=period, offset=joint.number("offset", 0.0),
+                             amplitude=joint.number("amplitude", 0.0), harmonics=tuple(triples),
+                             offset_start=joint.number("offset_start"),
+                             oscillation_start=joint.number("oscillation_start"),
+                             ramp_duration=joint.number("ramp_duration", POL5_DURATION, positive=True))
 
 
 def _controller(table: _Table, base: Path) -> ControllerSpec:
     table.known({"law", "gains", "design", "period", "cutoff", "anti_windup", "precision", "model", "drives"})
     law = table.data.get("law", "rc")
     if isinstance(law, list):
-        if not law or not all(item in LAWS for item in law):
-            raise table.error("law", f"each entry must be one of {list(LAWS)}, got {law!r}")
+        if not law or not all(isinstance(item, str) and item in LAWS for item in law):
+            raise table.error("law", f"each entry must be one of {list(LAWS)}, got {shown(law)}")
         law = tuple(law)
-    elif law not in LAWS:
-        raise table.error("law", f"unknown value {law!r} (expected one of {list(LAWS)} or one per joint)")
+    elif not isinstance(law, str) or law not in LAWS:
+        raise table.error("law", f"unknown value {shown(law)} (expected one of {list(LAWS)} or one per joint)")
     gains = table.data.get("gains", "thesis")
     explicit: tuple = ()
     if isinstance(gains, dict):
@@ -350,9 +454,20 @@ def _controller(table: _Table, base: Path) -> ControllerSpec:
         numbers.known(GAIN_FIELDS)
         explicit = tuple((key, numbers.number_or_numbers(key)) for key in GAIN_FIELDS if key in gains)
         gains = "explicit"
-    elif gains not in GAIN_SOURCES:
-        raise table.error("gains", f"unknown value {gains!r} (expected one of {list(GAIN_SOURCES)} or a table of "
-                                   f"{', '.join(GAIN_FIELDS)})")
+    elif not isinstance(gains, str) or gains not in GAIN_SOURCES:
+        raise table.error("gains", f"unknown value {shown(gains)} (expected one of {list(GAIN_SOURCES)} or a table "
+                                   f"of {', '.join(GAIN_FIELDS)})")
+    return ControllerSpec(law=law, gains=gains, explicit=explicit, design=_design(table, gains),
+                          period=table.number("period", positive=True),
+                          cutoff=table.number("cutoff", THESIS_CUTOFF, positive=True),
+                          anti_windup=table.boolean("anti_windup", True),
+                          precision=table.choice("precision", PRECISIONS, "double"),
+                          model=table.path("model", base), drives=table.boolean("drives", False))
+
+
+def _design(table: _Table, gains: str) -> tuple[tuple[str, Any], ...]:
+    """The [controller.design] options (the design checks their combination before it solves:
+    wamrc.experiments.runner.design_spec)."""
     design = table.table("design")
     design.known(DESIGN_FIELDS)
     if design.data and gains != "design":
@@ -365,18 +480,12 @@ def _controller(table: _Table, base: Path) -> ControllerSpec:
     if "input_weight" in design.data:
         options.append(("input_weight", design.number("input_weight", positive=True)))
     if "method" in design.data:
-        options.append(("method", design.string("method")))  # checked by the design (lmi.METHODS)
+        options.append(("method", design.string("method")))
     if "gain_margin" in design.data:
         if design.data.get("method") != "as-built":
             raise design.error("gain_margin", 'only with method = "as-built"')
         options.append(("gain_margin", design.number("gain_margin", minimum=1.0)))
-    return ControllerSpec(law=law, gains=gains, explicit=explicit, design=tuple(options),
-                          period=table.number("period", positive=True),
-                          cutoff=table.number("cutoff", THESIS_CUTOFF, positive=True),
-                          anti_windup=table.boolean("anti_windup", True),
-                          precision=table.choice("precision", PRECISIONS, "double"),
-                          model=base / table.string("model") if "model" in table.data else None,
-                          drives=table.boolean("drives", False))
+    return tuple(options)
 
 
 def _plant(table: _Table) -> PlantSpec:
@@ -391,15 +500,6 @@ def _plant(table: _Table) -> PlantSpec:
 def _imperfections(table: _Table) -> Imperfections:
     known = {f.name for f in fields(Imperfections)}
     table.known(known)
-    payload = None
-    if "payload" in table.data:
-        body = table.table("payload")
-        body.known({"mass", "com", "inertia"})
-        mass = body.number("mass", minimum=0.0)
-        if mass is None:
-            raise body.error("mass", "missing")
-        payload = Payload(mass, body.numbers("com", 3) or (0.0, 0.0, 0.0),
-                          body.numbers("inertia", 6) or (0.0,) * 6)
     return Imperfections(
         encoder_counts=table.integer("encoder_counts", minimum=1),
         transmission=table.numbers("transmission", positive=True),
@@ -407,17 +507,38 @@ def _imperfections(table: _Table) -> Imperfections:
         position_noise=table.number("position_noise", 0.0, minimum=0.0),
         velocity_noise=table.number("velocity_noise", 0.0, minimum=0.0),
         saturation=table.boolean("saturation", False),
-        payload=payload,
+        payload=_payload(table) if "payload" in table.data else None,
         description=table.choice("description", DESCRIPTIONS, "D0"),
         link_scale=table.numbers("link_scale", positive=True),
         parameter_scale=table.numbers("parameter_scale", positive=True),
         period_mismatch=table.number("period_mismatch", 0.0, minimum=-0.5, maximum=0.5),
-        actuator_delay=table.integer("actuator_delay", 0),
+        actuator_delay=table.integer("actuator_delay", 0, maximum=MAX_ACTUATOR_DELAY),
         jitter=table.number("jitter", 0.0, minimum=0.0),
         missed_steps=table.number("missed_steps", 0.0, minimum=0.0, maximum=0.5),
         rounding=table.integer("rounding", 0, minimum=0),
         seed=table.integer("seed", 0),
     )
+
+
+def _payload(table: _Table) -> Payload:
+    """[imperfections.payload]: a mass >= 0, its COM and a physical inertia tensor about it
+    (gen.robot's rule: positive semi-definite to INERTIA_TOLERANCE; here also the triangle
+    inequality, which MuJoCo needs of the combined body)."""
+    body = table.table("payload")
+    body.known({"mass", "com", "inertia"})
+    mass = body.number("mass", minimum=0.0)
+    if mass is None:
+        raise body.error("mass", "missing")
+    inertia = body.numbers("inertia", 6) or (0.0,) * 6
+    principal = principal_moments(inertia)
+    scale = float(np.abs(principal).max()) if any(inertia) else 0.0
+    moments = [float(f"{value:.6g}") for value in principal]
+    if principal[0] < -INERTIA_TOLERANCE * scale:
+        raise body.error("inertia", f"not positive semi-definite (principal moments {moments})")
+    if principal[2] > principal[0] + principal[1] + INERTIA_TOLERANCE * scale:
+        raise body.error("inertia", f"violates the triangle inequality (principal moments {moments}: the largest "
+                                    "exceeds the sum of the other two): not a rigid body")
+    return Payload(mass, body.numbers("com", 3) or (0.0, 0.0, 0.0), inertia)
 
 
 def _cutoff(table: _Table, key: str) -> float | None:

@@ -74,7 +74,8 @@ import numpy as np
 from scipy.optimize import minimize
 
 from gen.drives import drive_kinds
-from gen.robot import Robot, RobotFileError
+from gen.files import MEBIBYTE, UnreadableFile, read_text, shown
+from gen.robot import MAX_MAGNITUDE, Robot, RobotFileError
 from wamrc.cli import input_error, per_joint, per_joint_numbers, progress_bar
 from wamrc.identification.robot_file import load_robot, write_atomically
 from wamrc.trajectories import Reference
@@ -95,6 +96,10 @@ FD_STEP = 1e-6
 """Forward-difference step of dW/dx [rad/s or rad]."""
 TIGHTENING = 1e-9
 """Relative tightening of the optimiser's constraints, room for rounding the result."""
+MAX_FILE_BYTES = MEBIBYTE
+"""An excitation file is at most 1 MiB (the WAM's, 5 harmonics, is 3 KiB)."""
+MAX_HARMONICS = 1000
+MAX_JOINTS = 256
 FIELDS = {"robot", "period", "harmonics", "seed", "base_parameters", "drives", "samples", "condition_number",
           "start_condition_number", "position_margin", "velocity_bound", "acceleration_bound", "joint"}
 
@@ -377,49 +382,61 @@ def violations(excitation: FourierExcitation, robot: Robot, samples: int) -> np.
 
 
 def load_excitation(path: str | Path) -> FourierExcitation:
-    """Read EXC.toml (module docstring); ExcitationError naming the field."""
+    """Read EXC.toml (module docstring): a regular file of at most MAX_FILE_BYTES (gen.files);
+    ExcitationError naming the field."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as error:
-        raise ExcitationError(path, "file", error.strerror or str(error)) from None
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        data = tomllib.loads(read_text(path, MAX_FILE_BYTES))
+    except UnreadableFile as error:
+        raise ExcitationError(path, "file", error.reason) from None
+    except RecursionError:
+        raise ExcitationError(path, "file", "not valid TOML (arrays or tables nested too deeply)") from None
+    except ValueError as error:  # tomllib.TOMLDecodeError, or an integer of over 4300 digits
         raise ExcitationError(path, "file", f"not valid TOML ({error})") from None
     unknown = sorted(set(data) - FIELDS)
     if unknown:
-        raise ExcitationError(path, unknown[0], f"unknown field (expected one of {sorted(FIELDS)})")
+        raise ExcitationError(path, shown(unknown[0]), f"unknown field (expected one of {sorted(FIELDS)})")
 
     def number(key: str, value) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ExcitationError(path, key, f"must be a finite number, got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                (isinstance(value, float) and not math.isfinite(value)) or abs(value) > MAX_MAGNITUDE:
+            raise ExcitationError(path, key, f"must be a finite number of magnitude at most {MAX_MAGNITUDE:g}, "
+                                             f"got {shown(value)}")
         return float(value)
 
     def numbers(key: str, value, length: int | None = None) -> tuple[float, ...]:
         if not isinstance(value, list) or (length is not None and len(value) != length):
             raise ExcitationError(path, key, f"must be a list of {length if length is not None else 'some'} numbers, "
-                                             f"got {value!r}")
+                                             f"got {shown(value)}")
         return tuple(number(key, item) for item in value)
+
+    def integer(key: str, value, maximum: float = MAX_MAGNITUDE) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= maximum:
+            raise ExcitationError(path, key, f"must be an integer from 0 to {maximum:g}, got {shown(value)}")
+        return value
 
     for key in ("robot", "period", "harmonics", "joint"):
         if key not in data:
             raise ExcitationError(path, key, "missing")
     if not isinstance(data["robot"], str) or not data["robot"]:
-        raise ExcitationError(path, "robot", f"must be a robot name, got {data['robot']!r}")
+        raise ExcitationError(path, "robot", f"must be a robot name, got {shown(data['robot'])}")
     period = number("period", data["period"])
     if not period > 0.0:
         raise ExcitationError(path, "period", f"must be positive, got {period!r}")
-    harmonics = data["harmonics"]
-    if isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 1:
+    harmonics = integer("harmonics", data["harmonics"], MAX_HARMONICS)
+    if harmonics < 1:
         raise ExcitationError(path, "harmonics", f"must be an integer >= 1, got {harmonics!r}")
     joints = data["joint"]
     if not isinstance(joints, list) or not joints or not all(isinstance(row, dict) for row in joints):
         raise ExcitationError(path, "joint", "must be an array of tables [[joint]]")
+    if len(joints) > MAX_JOINTS:
+        raise ExcitationError(path, "joint", f"{len(joints)} joints, more than {MAX_JOINTS}")
     offset, a, b = [], [], []
     for i, row in enumerate(joints):
         where = f"joint[{i + 1}]"
         extra = sorted(set(row) - {"offset", "a", "b"})
         if extra:
-            raise ExcitationError(path, f"{where}.{extra[0]}", "unknown field (expected offset, a, b)")
+            raise ExcitationError(path, f"{where}.{shown(extra[0])}", "unknown field (expected offset, a, b)")
         for key in ("offset", "a", "b"):
             if key not in row:
                 raise ExcitationError(path, f"{where}.{key}", "missing")
@@ -427,12 +444,15 @@ def load_excitation(path: str | Path) -> FourierExcitation:
         a.append(numbers(f"{where}.a", row["a"], harmonics))
         b.append(numbers(f"{where}.b", row["b"], harmonics))
     n = len(joints)
+    drives = data.get("drives", False)
+    if not isinstance(drives, bool):
+        raise ExcitationError(path, "drives", f"must be true or false, got {shown(drives)}")
+    optional = {key: number(key, data[key]) if key in data else math.nan
+                for key in ("condition_number", "start_condition_number")}
     return FourierExcitation(
-        data["robot"], period, tuple(offset), tuple(a), tuple(b), int(data.get("seed", 0)),
-        int(data.get("base_parameters", 0)), bool(data.get("drives", False)), int(data.get("samples", 0)),
-        number("condition_number", data.get("condition_number", math.nan)) if "condition_number" in data else math.nan,
-        number("start_condition_number", data["start_condition_number"]) if "start_condition_number" in data
-        else math.nan,
+        data["robot"], period, tuple(offset), tuple(a), tuple(b), integer("seed", data.get("seed", 0)),
+        integer("base_parameters", data.get("base_parameters", 0)), drives, integer("samples", data.get("samples", 0)),
+        optional["condition_number"], optional["start_condition_number"],
         number("position_margin", data.get("position_margin", DEFAULT_MARGIN)),
         numbers("velocity_bound", data["velocity_bound"], n) if "velocity_bound" in data else (),
         numbers("acceleration_bound", data["acceleration_bound"], n) if "acceleration_bound" in data else ())
