@@ -1,16 +1,21 @@
 """Command-line pieces shared by the `python -m wamrc` commands: comma-separated number
-arguments (one per joint, too), the one-line error for a bad input, and the progress bar of
-long runs."""
+arguments (one per joint, too), the one-line error for a bad input and the one-line warning,
+the checks of an output file or folder before any work starts, and the progress bar of long
+runs."""
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
+
+from gen.files import UnreadableFile, check_utf8_path, one_line
 
 
 def _numbers(text: str) -> tuple[float, ...]:
@@ -58,10 +63,45 @@ def per_joint(command: str, flag: str, values: tuple[float, ...], ndof: int) -> 
 
 
 def input_error(command: str, message: str) -> SystemExit:
-    """The exit of `python -m wamrc COMMAND` on a bad input: writes one line on stderr and
-    returns the exit with status 2 (`raise input_error(...) from None`, so no traceback)."""
-    print(f"python -m wamrc {command}: {message}", file=sys.stderr)
+    """The exit of `python -m wamrc COMMAND` on a bad input: writes `python -m wamrc COMMAND:
+    error: MESSAGE` (one line) on stderr and returns the exit with status 2 (`raise
+    input_error(...) from None`, so no traceback)."""
+    print(f"python -m wamrc {command}: error: {one_line(message)}", file=sys.stderr)
     return SystemExit(2)
+
+
+def warn(command: str, message: str) -> None:
+    """One line `python -m wamrc COMMAND: warning: MESSAGE` on stderr."""
+    print(f"python -m wamrc {command}: warning: {one_line(message)}", file=sys.stderr)
+
+
+def _output_path(command: str, path: Path, flag: str) -> None:
+    try:
+        check_utf8_path(path)
+    except UnreadableFile as error:
+        raise input_error(command, f"{path}: {flag}: {error.reason}") from None
+    if "\0" in str(path):
+        raise input_error(command, f"{path}: {flag}: the path contains a NUL character")
+
+
+def check_output_folder(command: str, path: Path, flag: str = "--out") -> None:
+    """Exit with the command's input error unless `path` can be an output folder: a UTF-8 path
+    that is a folder or does not exist yet (whose nearest existing parent is a folder). Checked
+    before any work, so that a bad --out costs nothing and writes nothing."""
+    _output_path(command, path, flag)
+    existing = next((parent for parent in (path, *path.parents) if os.path.lexists(parent)), Path("."))
+    if not existing.is_dir():
+        where = "exists and is not a folder" if existing == path else f"{existing} is not a folder"
+        raise input_error(command, f"{path}: {flag}: {where}")
+
+
+def check_output_file(command: str, path: Path, flag: str = "--out") -> None:
+    """Exit with the command's input error unless `path` can be written as a file: a UTF-8 path
+    that is not a folder, whose folder is one or can be made one (check_output_folder)."""
+    _output_path(command, path, flag)
+    if path.is_dir():
+        raise input_error(command, f"{path}: {flag}: is a folder, not a file")
+    check_output_folder(command, path.parent if str(path.parent) else Path("."), flag)
 
 
 def progress_bar(total: int, label: str) -> tqdm:

@@ -471,6 +471,14 @@ def _polynomial_factors(gains: RepetitiveGains, loop: LoopSpec, implementation: 
     (module doc): c = (z - a) (q(z) + Krc n1 dv), t = Ts wc q(z), q = z^k dp dv - KP n1 dv -
     KD nv, a = 1 - Ts wc; coefficients highest degree first, deg t = deg c - 1."""
     ts, wc, d = loop.sample_time, loop.wc, loop.delay_samples
+    pd, plant = _pd_polynomial(gains.kp, gains.kd, ts, implementation)
+    c = np.polymul([1.0, ts * wc - 1.0], _add(pd, gains.krc * plant))
+    return c, ts * wc * pd, d
+
+
+def _pd_polynomial(kp: float, kd: float, ts: float, implementation: Implementation) -> tuple[np.ndarray, np.ndarray]:
+    """(q, n1 dv): q(z) = z^k dp dv - KP n1 dv - KD nv of the module doc, the characteristic
+    polynomial of the loop without its repetitive element, and the plant's numerator n1 dv."""
     n1 = np.array([ts * ts / 2.0, ts * ts / 2.0])
     dp = np.array([1.0, -2.0, 1.0])
     if implementation.velocity == "exact":
@@ -481,9 +489,23 @@ def _polynomial_factors(gains: RepetitiveGains, loop: LoopSpec, implementation: 
     lag = np.zeros(implementation.latency + 1)
     lag[0] = 1.0
     plant = np.polymul(n1, dv)
-    pd = _add(np.polymul(np.polymul(lag, dp), dv), -_add(gains.kp * plant, gains.kd * nv))
-    c = np.polymul([1.0, ts * wc - 1.0], _add(pd, gains.krc * plant))
-    return c, ts * wc * pd, d
+    return _add(np.polymul(np.polymul(lag, dp), dv), -_add(kp * plant, kd * nv)), plant
+
+
+def computed_torque_radius(kp: float, kd: float, sample_time: float,
+                           implementation: Implementation | None = None) -> float:
+    """Spectral radius of the computed-torque loop as built (eq. 128, nu = r'' + KD e' + KP e on the
+    linearised joint; default the thesis' loop): its error loop is the module doc's q(z) with
+    the repetitive law's KP = -KP, KD = -KD (the feed-forward r'' is an input, not in the loop),
+    degree 3 + latency (+ 1 with an estimated velocity), so its roots come from the companion
+    matrix. < 1: stable."""
+    implementation = implementation or Implementation.thesis()
+    _require_positive("sample_time", sample_time)
+    for name, value in (("kp", kp), ("kd", kd)):
+        if not math.isfinite(value):
+            raise StabilityCheckError(f"gains.{name}: {value} is not finite")
+    pd, _ = _pd_polynomial(-kp, -kd, implementation.sample_time or sample_time, implementation)
+    return float(np.abs(np.roots(pd)).max())
 
 
 def _add(a: np.ndarray, b: np.ndarray) -> np.ndarray:

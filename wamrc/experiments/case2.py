@@ -205,15 +205,17 @@ SIGNALS = {
 
 
 def plot_rollout(rollout: Rollout, out_dir: Path, controller: str, title: str) -> list[Path]:
-    """Position/reference, error, nu and torque of every joint, one figure per signal."""
+    """Position/reference, error, nu and torque of every joint, one figure per signal
+    (`controller`: one of CONTROLLERS, its label and colour)."""
     paths = []
     ndof = rollout.q.shape[1]
     label = controller.upper()
+    color = COLORS[label]
     for signal, (ylabel, extract) in SIGNALS.items():
         figure, axes = new_figure(rows=ndof, title=f"{title}: {ylabel}", size=(9.0, 1.6 * ndof + 1.0))
         values = extract(rollout)
         for j, ax in enumerate(axes):
-            ax.plot(rollout.time, values[:, j], color=COLORS[label], linewidth=0.8, label=label)
+            ax.plot(rollout.time, values[:, j], color=color, linewidth=0.8, label=label)
             if signal == "position":
                 ax.plot(rollout.time, rollout.reference[:, j], color=COLORS["reference"], linewidth=0.8,
                         linestyle="--", label="reference")
@@ -222,17 +224,17 @@ def plot_rollout(rollout: Rollout, out_dir: Path, controller: str, title: str) -
     return paths
 
 
-def write_metrics(rollout: Rollout, out_dir: Path) -> tuple[Path, Path]:
-    """metrics.json (experiment, run info, the per-joint metrics of Rollout.metrics) and metrics.csv."""
+def write_metrics(rollout: Rollout, out_dir: Path, extra: dict | None = None) -> tuple[Path, Path]:
+    """metrics.csv, then metrics.json (experiment, run info, the per-joint metrics of
+    Rollout.metrics, the summary and `extra`'s entries; written last: its presence marks a
+    complete folder)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics = rollout.metrics()
     experiment = rollout.experiment
     document = {"experiment": spec_to_toml(experiment) if isinstance(experiment, ExperimentSpec)
                 else asdict(experiment) if experiment else None,
                 "run": {**rollout.info, "wall_time_s": rollout.wall_time}, "metrics": metrics,
-                "summary": rollout.summary()}
-    json_path = out_dir / "metrics.json"
-    json_path.write_text(json.dumps(document, indent=2, sort_keys=True) + "\n")
+                "summary": rollout.summary(), **(extra or {})}
     csv_path = out_dir / "metrics.csv"
     with csv_path.open("w", newline="") as stream:
         writer = csv.writer(stream)
@@ -242,6 +244,8 @@ def write_metrics(rollout: Rollout, out_dir: Path) -> tuple[Path, Path]:
         for j in range(rollout.q.shape[1]):
             writer.writerow([j + 1, *(f"{metrics[f'{q}_{s:g}'][j]:.6g}" for q, s in rollout.windows),
                              *(f"{metrics[key][j]:.6g}" for key in ("feedback_0", "u_hf", "tau_peak"))])
+    json_path = out_dir / "metrics.json"
+    json_path.write_text(json.dumps(document, indent=2, sort_keys=True) + "\n")
     return json_path, csv_path
 
 

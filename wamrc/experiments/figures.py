@@ -12,6 +12,7 @@ timestamp or software tag, so the same data gives the same file.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
@@ -19,8 +20,10 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-COLORS = {"RC": "tab:blue", "CT": "tab:red", "reference": "black"}
-"""One colour per controller, the same in every figure."""
+from gen.files import write_atomically
+
+COLORS = {"RC": "tab:blue", "CT": "tab:red", "PD": "tab:green", "CT-RC": "tab:orange", "reference": "black"}
+"""One colour per controller (case2's rc, ct and the baselines pd, ct-rc), the same in every figure."""
 
 
 def new_figure(rows: int = 1, columns: int = 1, title: str | None = None,
@@ -51,8 +54,11 @@ def label_axes(axes: Axes, xlabel: str, ylabel: str, title: str | None = None,
 
 
 def save_figure(figure: Figure, path: str | Path, dpi: int = 150) -> Path:
-    """Write `figure` as PNG to `path` (parent folders created); returns the path."""
+    """Write `figure` as PNG to `path` (parent folders created) atomically (gen.files); returns
+    the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=dpi, metadata={"Software": None})
+    image = io.BytesIO()
+    figure.savefig(image, format="png", dpi=dpi, metadata={"Software": None})
+    write_atomically(path, image.getvalue())
     return path

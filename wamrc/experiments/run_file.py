@@ -1,53 +1,111 @@
-"""`python -m wamrc run EXPERIMENT.toml [--out DIR]`: one experiment file (wamrc.experiments.schema)
-through the runner (wamrc.experiments.runner). Writes OUT/NAME/metrics.json (the experiment as
-resolved, run info, the per-joint metrics, the summary metrics), metrics.csv, the
-position / error / nu / torque figures and, with `log = true`, signals.csv. A shipped file can
+"""`python -m wamrc run EXPERIMENT.toml [--out DIR] [--allow-unbounded] [--require-as-built]`: one
+experiment file (wamrc.experiments.schema) through the runner (wamrc.experiments.runner). Writes
+OUT/NAME/metrics.json (the experiment as resolved, run info, the per-joint metrics, the summary
+metrics, the certificates of its gains in its loop as built and the verdict), metrics.csv, the
+position / error / nu / torque figures and, with `log = true`, signals.csv. OUT/NAME is replaced
+atomically (gen.emit.folder.replace_folder: staged beside it, then swapped in), and NAME is a
+single folder name (schema.NAME_PATTERN), so nothing is written outside OUT. A shipped file can
 be named without its path: `python -m wamrc run thesis_B_rc`.
+
+Before the rollout the gains are checked in the experiment's own loop as built
+(wamrc.experiments.verdict.certificates): a loop that is not certified is a warning line, or
+with --require-as-built an error. After it, the verdict (verdict.findings).
+
+Exit status: 0 the run is bounded and no joint reached its limit; 2 a bad experiment file or
+option, or (--require-as-built) gains not certified in the loop as built (one line, nothing
+written); 3 the run is not bounded or a joint reached its limit (one line on stderr, the results
+written; --allow-unbounded: 0), or the rollout diverged (one line, nothing written, always 3).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 from pathlib import Path
 
-from wamrc.cli import input_error
+from gen.emit.folder import replace_folder
+from wamrc.cli import check_output_folder, input_error, warn
 from wamrc.experiments.case2 import plot_rollout, print_rollout, write_metrics
-from wamrc.experiments.runner import ENGINES, resolve, simulate, write_log
-from wamrc.experiments.schema import EXPERIMENTS_DIR, ExperimentError, load_experiment
+from wamrc.experiments.runner import ENGINES, Resolved, Rollout, resolve, simulate, write_log
+from wamrc.experiments.schema import ExperimentError, load_experiment, shipped_experiments
+from wamrc.experiments.verdict import EXIT_UNBOUNDED, certificates, findings
 from wamrc.plant.closed_loop import DivergedError
+
+COMMAND = "run"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    shipped = ", ".join(sorted(path.stem for path in EXPERIMENTS_DIR.glob("*.toml")))
-    parser.add_argument("experiment", metavar="EXPERIMENT.toml", help=f"an experiment file, or a shipped one: {shipped}")
+    parser.add_argument("experiment", metavar="EXPERIMENT.toml",
+                        help=f"an experiment file, or a shipped one: {', '.join(shipped_experiments())}")
     parser.add_argument("--out", type=Path, default=Path("results/run"), help="output folder (default %(default)s)")
     parser.add_argument("--engine", choices=ENGINES, default="c", help="closed loop in C (default) or Python")
     parser.add_argument("--generated", default=None, metavar="DIR",
                         help="folder of the generated run-time-parameter C (default: generated/NAME_params, else the "
                              "per-user cache)")
+    parser.add_argument("--allow-unbounded", action="store_true",
+                        help=f"exit 0 even if the run is not bounded or a joint reaches its limit (default: exit "
+                             f"{EXIT_UNBOUNDED})")
+    parser.add_argument("--require-as-built", action="store_true",
+                        help="refuse gains that are not certified in the experiment's own loop as built (exit 2)")
 
 
 def main(args: argparse.Namespace) -> int:
+    check_output_folder(COMMAND, args.out)
     try:
         spec = load_experiment(args.experiment)
         resolved = resolve(spec)
+    except ExperimentError as error:
+        raise input_error(COMMAND, str(error)) from None
+    check_output_folder(COMMAND, args.out / spec.name)
+    if (args.out / spec.name).is_symlink():
+        raise input_error(COMMAND, f"{args.out / spec.name}: --out: is a symbolic link; refusing to replace it")
+    loops = certificates(resolved)
+    for loop in loops:
+        if not loop.stable:
+            message = f"{spec.source or spec.name}: controller.gains: {loop.describe()}"
+            if args.require_as_built:
+                raise input_error(COMMAND, message + " (--require-as-built)")
+            warn(COMMAND, message + "; the run may diverge")
+    try:
         rollout = simulate(resolved, engine=args.engine, generated=args.generated)
-    except (ExperimentError, DivergedError) as error:
-        raise input_error("run", str(error)) from None
-    out_dir = args.out / spec.name
-    json_path, _ = write_metrics(rollout, out_dir)
-    document = json.loads(json_path.read_text())
-    document["resolved"] = {"gains": resolved.gains.as_dict(), "rc_delay_s": resolved.delay,
-                            "task_period_s": resolved.task_period, "design_period_s": resolved.design_period,
-                            "steady_from_s": resolved.steady_from}
-    json_path.write_text(json.dumps(document, indent=2, sort_keys=True) + "\n")
-    plot_rollout(rollout, out_dir, "rc" if resolved.repetitive.any() else "ct", spec.name)
-    if spec.log:
-        write_log(rollout, out_dir / "signals.csv")
-    print_rollout(spec.name, rollout, spec.duration)
+    except DivergedError as error:
+        print(f"python -m wamrc {COMMAND}: unbounded: {spec.name}: {error}; nothing written (exit {EXIT_UNBOUNDED})",
+              file=sys.stderr)
+        return EXIT_UNBOUNDED
+    return report(COMMAND, rollout, resolved, args.out / spec.name, spec.name, args.allow_unbounded,
+                  {"certificates": [loop.describe() for loop in loops]})
+
+
+def report(command: str, rollout: Rollout, resolved: Resolved, folder: Path, title: str, allow_unbounded: bool,
+           extra: dict | None = None) -> int:
+    """Write the rollout's folder (replaced atomically), print its metrics, summary and verdict;
+    the exit status (module docstring)."""
+    spec = resolved.spec
+    problems = findings(rollout)
+    document = {"resolved": {"gains": resolved.gains.as_dict(), "rc_delay_s": resolved.delay,
+                             "task_period_s": resolved.task_period, "design_period_s": resolved.design_period,
+                             "steady_from_s": resolved.steady_from, "late_from_s": rollout.late_from},
+                "verdict": {"trusted": not problems, "findings": problems}, **(extra or {})}
+
+    def fill(staging: Path) -> None:
+        plot_rollout(rollout, staging, "rc" if resolved.repetitive.any() else "ct", title)
+        if spec.log:
+            write_log(rollout, staging / "signals.csv")
+        write_metrics(rollout, staging, document)  # metrics.json last: the folder is complete
+
+    try:
+        replace_folder(folder, fill, lambda path: (path / "metrics.json").is_file())
+    except OSError as error:
+        raise input_error(command, f"{error.filename or folder}: --out: {error.strerror or error}") from None
+    print_rollout(title, rollout, spec.duration)
     summary = rollout.summary()
-    print("  " + ", ".join(f"{key} = {value:.4g}" if not isinstance(value, bool) else f"{key} = {value}"
+    print("  " + ", ".join(f"{key} = {value:.4g}" if isinstance(value, float) else f"{key} = {value}"
                            for key, value in summary.items()))
-    print(f"wrote {out_dir}/")
-    return 0
+    print(f"  verdict: {'; '.join(problems) if problems else 'bounded, no joint at its limit'}")
+    print(f"wrote {folder}/")
+    if not problems:
+        return 0
+    status = 0 if allow_unbounded else EXIT_UNBOUNDED
+    print(f"python -m wamrc {command}: {'warning' if allow_unbounded else 'unbounded'}: {title}: "
+          f"{'; '.join(problems)} (exit {status})", file=sys.stderr)
+    return status

@@ -16,7 +16,10 @@ with cut-off wc, D = round(L / Ts) samples.
 
 Metrics (`Rollout.summary`), on the true joint angles, e = r - q:
 - the steady-state window starts when the reference becomes periodic (17 s for the thesis'
-  trajectories) if the run is longer than that, else at half the run;
+  trajectories) if the run is longer than that, else at half the run. A repetitive controller
+  is still learning there (its memory fills over the first periods and converges at its loop's
+  decay rate), so the summary also reports the window's second half, after that transient:
+  e_late and e_peak_late (the two windows can rank controllers differently; compare both);
 - e_ss: sum over joints of int |e_j| dt over the steady window (rectangle rule on the samples);
   e_peak: max |e_j| over the window and joints; tau_ratio: max_j max_k |tau_j| / effort_j of
   the applied torque over the robot file's effort (NaN if the file gives none), saturated or
@@ -25,7 +28,9 @@ Metrics (`Rollout.summary`), on the true joint angles, e = r - q:
   any controller that tracks has to spend); u_hf: the largest joint's RMS of u above 50 Hz over
   the steady window (what the feedback injects beyond the task's harmonics: quantisation and
   noise through the gains, loop oscillations; wamrc.experiments.metrics); bounded: the rollout
-  completed (MuJoCo did not diverge, the supervisor latched no fault) and e_peak < BOUND.
+  completed (MuJoCo did not diverge, the supervisor latched no fault) and e_peak < BOUND;
+  joint_limit_samples: the samples at which some joint is at or beyond its position range
+  (wamrc.experiments.verdict turns these into the run's verdict).
 Per joint (`Rollout.metrics`): the four Table 1 columns, the feedback effort, u_hf and the peak
 applied torque; `info["limits"]` counts the samples at or beyond each joint's position range,
 over its continuous torque (the robot file's effort) and over its velocity limit.
@@ -189,19 +194,30 @@ class Rollout:
         metrics["tau_peak"] = np.abs(self.applied).max(axis=0).tolist()
         return metrics
 
+    @property
+    def late_from(self) -> float:
+        """Start of the steady window's second half [s] (module docstring)."""
+        return self.steady_from + (self.time[-1] + self.sample_time - self.steady_from) / 2.0
+
     def summary(self) -> dict[str, float | bool]:
-        """e_ss, e_peak, tau_ratio, u_0, feedback, u_hf and bounded (module docstring)."""
-        first = int(round(self.steady_from / self.sample_time))
-        steady = np.abs(self.error[first:])
-        e_peak = float(steady.max()) if steady.size else 0.0
+        """e_ss, e_peak, e_late, e_peak_late, tau_ratio, u_0, feedback, u_hf, bounded and
+        joint_limit_samples (module docstring)."""
+        e_peak, e_peak_late = (self._peak(start) for start in (self.steady_from, self.late_from))
         effort = self.effort if self.effort is not None else np.full(self.q.shape[1], np.nan)
         finite = np.isfinite(effort)
         ratio = float((np.abs(self.applied[:, finite]) / effort[finite]).max()) if finite.any() else math.nan
-        return {"e_ss": float(self.integral("e", self.steady_from).sum()), "e_peak": e_peak, "tau_ratio": ratio,
-                "u_0": float(self.integral("u", 0.0).sum()),
+        return {"e_ss": float(self.integral("e", self.steady_from).sum()), "e_peak": e_peak,
+                "e_late": float(self.integral("e", self.late_from).sum()), "e_peak_late": e_peak_late,
+                "tau_ratio": ratio, "u_0": float(self.integral("u", 0.0).sum()),
                 "feedback": float(feedback_effort(self.nu, self.reference_acceleration, self.sample_time).sum()),
                 "u_hf": float(max(high_frequency_rms(self.nu, self.sample_time, start=self.steady_from))),
-                "bounded": bool(not self.info.get("fault") and e_peak < BOUND)}
+                "bounded": bool(not self.info.get("fault") and e_peak < BOUND),
+                "joint_limit_samples": int(self.info.get("samples_at_joint_limits", 0))}
+
+    def _peak(self, start: float) -> float:
+        """max |e| over the samples from `start` and the joints."""
+        window = np.abs(self.error[int(round(start / self.sample_time)):])
+        return float(window.max()) if window.size else 0.0
 
 
 def resolve(spec: ExperimentSpec, robot: Robot | None = None) -> Resolved:
@@ -694,8 +710,9 @@ def evaluate(spec: ExperimentSpec, *, engine: str = "c", generated: str | Path |
     try:
         rollout = simulate(resolved, engine=engine, generated=generated)
     except DivergedError as error:
-        return {"e_ss": math.inf, "e_peak": math.inf, "tau_ratio": math.inf, "u_0": math.inf, "feedback": math.inf,
-                "u_hf": math.inf, "bounded": False, "diverged_at": error.time}
+        return {"e_ss": math.inf, "e_peak": math.inf, "e_late": math.inf, "e_peak_late": math.inf,
+                "tau_ratio": math.inf, "u_0": math.inf, "feedback": math.inf, "u_hf": math.inf, "bounded": False,
+                "joint_limit_samples": 0, "diverged_at": error.time}
     return {**rollout.summary(), "diverged_at": math.nan}
 
 
