@@ -19,9 +19,12 @@ excitation and reference files); it imports nothing of either.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import stat
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 FILE_MODE = 0o644  # what a text editor's file gets (mkstemp's own is 0o600)
@@ -128,3 +131,12 @@ def write_atomically(path: str | Path, data: str | bytes) -> None:
         os.fsync(descriptor)
     finally:
         os.close(descriptor)
+
+
+@contextlib.contextmanager
+def atomic_writer(path: str | Path) -> Iterator[io.StringIO]:
+    """A text stream whose content is written to `path` atomically when the block ends without an
+    exception (nothing is written otherwise): `with atomic_writer(path) as stream: ...`."""
+    stream = io.StringIO()
+    yield stream
+    write_atomically(path, stream.getvalue())

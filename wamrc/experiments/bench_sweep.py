@@ -31,7 +31,7 @@ import numpy as np
 
 from wamrc.experiments import sweep as sweeping
 from wamrc.experiments.runner import resolve, simulate
-from wamrc.experiments.schema import load_experiment
+from wamrc.experiments.schema import load_experiment, shipped_path, shipped_sweeps
 from wamrc.plant.simulator import Plant
 
 
@@ -54,7 +54,7 @@ def stepping_ab(rounds: int) -> tuple[float, float, int]:
     """Best CPU time [s] of replaying thesis_B_ct's applied torques by Plant.step and by plain
     mj_step (module docstring), and the number of plant steps. Raises AssertionError if the two
     end in different states."""
-    resolved = resolve(load_experiment(sweeping.shipped_or_path(Path("thesis_B_ct"))))
+    resolved = resolve(load_experiment("thesis_B_ct"))
     rollout = simulate(resolved)
     plant = Plant(resolved.robot, resolved.plant_options)
     substeps = resolved.substeps
@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("results/bench_sweep.md"))
     args = parser.parse_args(argv)
     ours, plain, steps = stepping_ab(args.rounds)
-    sweep = sweeping.load_sweep(sweeping.shipped_or_path(Path("sweep_wam_b")))
+    sweep = sweeping.load_sweep(shipped_path("sweep_wam_b", shipped_sweeps(), "sweep"))
     sweep = sweeping.Sweep({**sweep.base, "duration": args.duration}, sweep.controllers[:1], sweep.sample, sweep.source)
     workers = os.cpu_count() or 1
     work = sweeping.tasks(sweep, args.runs, 0)

@@ -77,7 +77,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from wamrc.cli import progress_bar
+from gen.files import atomic_writer, write_atomically
+from wamrc.cli import check_output_folder, progress_bar
 from wamrc.control.computed_torque import ComputedTorque
 from wamrc.control.gains import THESIS_GAINS, RepetitiveGains
 from wamrc.control.repetitive import (
@@ -416,7 +417,7 @@ def markdown(entries: list[Entry], runs: dict[str, Run], gains: RepetitiveGains,
 def write_csv(path: Path, entries: list[Entry]) -> None:
     """table1.csv: one line per entry (thesis, ours for the row itself, difference, match:
     yes / swap (the print is ours for the row the cause names) / no, cause)."""
-    with open(path, "w", newline="") as stream:
+    with atomic_writer(path) as stream:
         writer = csv.writer(stream, lineterminator="\n")
         writer.writerow(["d0", "d1", "quantity", "window", "controller", "thesis", "ours",
                          "difference", "printed_decimals", "matches", "cause"])
@@ -740,7 +741,7 @@ def write_baselines_csv(path: Path, baselines: Sequence[Baseline],
                         results: dict[str, dict[str, NDArray[np.float64]]], rows=ROWS) -> None:
     """baselines.csv: sensing, controller, group, KP, KD, Krc, d0, d1, the four metrics (empty
     if diverged) and diverged_at_s."""
-    with open(path, "w", newline="") as stream:
+    with atomic_writer(path) as stream:
         writer = csv.writer(stream, lineterminator="\n")
         writer.writerow(["sensing", "sample_time_s", "controller", "group", "kp", "kd", "krc", "d0", "d1",
                          *(key for key, _ in BASELINE_COLUMNS), "diverged_at_s"])
@@ -780,6 +781,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from wamrc.design.lmi import DesignError
 
+    check_output_folder("case1", args.out)
     lmi = None
     if args.gains != "thesis":
         try:
@@ -793,7 +795,7 @@ def main(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     label = "as-built design" if args.gains == "as-built" else "LMI"
     text = markdown(entries, runs, THESIS_GAINS, lmi, label)
-    (args.out / "table1.md").write_text(text)
+    write_atomically(args.out / "table1.md", text)
     write_csv(args.out / "table1.csv", entries)
     print(text)
     rc_run, rc_label = (runs["RC"], "RC") if lmi is None else (lmi[1], f"RC ({label} gains)")
@@ -808,7 +810,7 @@ def main(args: argparse.Namespace) -> int:
             return 1
         results = {sensing.name: run_baselines(baselines, sensing) for sensing in SENSINGS}
         text = baselines_markdown(baselines, results)
-        (args.out / "baselines.md").write_text(text)
+        write_atomically(args.out / "baselines.md", text)
         write_baselines_csv(args.out / "baselines.csv", baselines, results)
         print(text)
         print(f"wrote {args.out / 'baselines.md'}\nwrote {args.out / 'baselines.csv'}")

@@ -37,27 +37,25 @@ they give bit-identical results (tests/test_case2.py).
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
-import json
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from gen.robot import Robot, load
-from wamrc.cli import comma_separated, input_error
+from wamrc.cli import check_output_folder, comma_separated, input_error
 from wamrc.control.gains import THESIS_GAINS, RepetitiveGains
 from wamrc.control.linearization import DESCRIPTIONS, generated_folder, load_controller
 from wamrc.control.repetitive import SAMPLE_TIME, THESIS_DELAY
 from wamrc.dynamics.generated import GeneratedCodeError
-from wamrc.experiments.figures import COLORS, label_axes, new_figure, save_figure
 from wamrc.experiments.imperfections import Imperfections
 from wamrc.experiments.metrics import STEADY_STATE_FROM
+from wamrc.experiments.outputs import report
 from wamrc.experiments.runner import THESIS_CT, Gains, Resolved, Rollout, resolve, resolve_gains
 from wamrc.experiments.runner import simulate as runner_simulate
-from wamrc.experiments.schema import ControllerSpec, ExperimentSpec, PlantSpec, ReferenceSpec, spec_to_toml
+from wamrc.experiments.schema import ControllerSpec, ExperimentSpec, PlantSpec, ReferenceSpec
 from wamrc.plant.closed_loop import DivergedError
 from wamrc.plant.simulator import PlantOptions
 from wamrc.trajectories import THESIS_PERIOD, JointTrajectory, Reference, trajectory_a, trajectory_b
@@ -196,59 +194,6 @@ def run(experiment: Experiment, robot: Robot | None = None, *, engine: str = "c"
     return rollout
 
 
-SIGNALS = {
-    "position": ("position q and reference r [rad]", lambda rollout: rollout.q),
-    "error": ("error e = r - q [rad]", lambda rollout: rollout.error),
-    "nu": ("linearised input u = nu [rad/s^2]", lambda rollout: rollout.nu),
-    "torque": ("computed torque tau_c [N m]", lambda rollout: rollout.tau),
-}
-
-
-def plot_rollout(rollout: Rollout, out_dir: Path, controller: str, title: str) -> list[Path]:
-    """Position/reference, error, nu and torque of every joint, one figure per signal
-    (`controller`: one of CONTROLLERS, its label and colour)."""
-    paths = []
-    ndof = rollout.q.shape[1]
-    label = controller.upper()
-    color = COLORS[label]
-    for signal, (ylabel, extract) in SIGNALS.items():
-        figure, axes = new_figure(rows=ndof, title=f"{title}: {ylabel}", size=(9.0, 1.6 * ndof + 1.0))
-        values = extract(rollout)
-        for j, ax in enumerate(axes):
-            ax.plot(rollout.time, values[:, j], color=color, linewidth=0.8, label=label)
-            if signal == "position":
-                ax.plot(rollout.time, rollout.reference[:, j], color=COLORS["reference"], linewidth=0.8,
-                        linestyle="--", label="reference")
-            label_axes(ax, "time t [s]" if j == ndof - 1 else "", f"joint {j + 1}", legend=j == 0)
-        paths.append(save_figure(figure, out_dir / f"{signal}.png"))
-    return paths
-
-
-def write_metrics(rollout: Rollout, out_dir: Path, extra: dict | None = None) -> tuple[Path, Path]:
-    """metrics.csv, then metrics.json (experiment, run info, the per-joint metrics of
-    Rollout.metrics, the summary and `extra`'s entries; written last: its presence marks a
-    complete folder)."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    metrics = rollout.metrics()
-    experiment = rollout.experiment
-    document = {"experiment": spec_to_toml(experiment) if isinstance(experiment, ExperimentSpec)
-                else asdict(experiment) if experiment else None,
-                "run": {**rollout.info, "wall_time_s": rollout.wall_time}, "metrics": metrics,
-                "summary": rollout.summary(), **(extra or {})}
-    csv_path = out_dir / "metrics.csv"
-    with csv_path.open("w", newline="") as stream:
-        writer = csv.writer(stream)
-        end = rollout.time[-1] + rollout.sample_time
-        writer.writerow(["joint", *(f"int_{s:g}_{end:g}_abs_{q}" for q, s in rollout.windows),
-                         f"int_0_{end:g}_abs_u_minus_rdd", "rms_u_above_50hz", "peak_abs_tau"])
-        for j in range(rollout.q.shape[1]):
-            writer.writerow([j + 1, *(f"{metrics[f'{q}_{s:g}'][j]:.6g}" for q, s in rollout.windows),
-                             *(f"{metrics[key][j]:.6g}" for key in ("feedback_0", "u_hf", "tau_peak"))])
-    json_path = out_dir / "metrics.json"
-    json_path.write_text(json.dumps(document, indent=2, sort_keys=True) + "\n")
-    return json_path, csv_path
-
-
 def add_experiment_arguments(parser: argparse.ArgumentParser, trajectory: str = "A",
                              duration: float = 60.0) -> None:
     """--trajectory, --controller, --description, --friction, --duration: one `Experiment`."""
@@ -300,28 +245,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_plant_arguments(parser)
     parser.add_argument("--engine", choices=ENGINES, default="c", help="closed loop in C (default) or Python")
     parser.add_argument("--out", type=Path, default=Path("results/case2"), help="output folder")
+    parser.add_argument("--allow-unbounded", action="store_true",
+                        help="exit 0 even if the run is not bounded or a joint reaches its limit (default: exit 3)")
 
 
 def main(args: argparse.Namespace) -> int:
+    check_output_folder("case2", args.out)
     experiment = experiment_from_arguments(args, "case2")
     options = replace(SIMULATION_OPTIONS, integrator=args.integrator)
     robot = load("wam7")
     rollout = run(experiment, robot, engine=args.engine, plant_options=options,
                   generated=load_generated(robot, args.generated, "case2"))
-    out_dir = args.out / experiment.name
-    json_path, _ = write_metrics(rollout, out_dir)
-    plot_rollout(rollout, out_dir, experiment.controller, experiment.name)
-    print_rollout(experiment.name, rollout, experiment.duration)
-    print(f"wrote {json_path.parent}/")
-    return 0
-
-
-def print_rollout(name: str, rollout: Rollout, duration: float) -> None:
-    """The run's cost and the four integrals per joint (steady-state window: Rollout.windows)."""
-    metrics = rollout.metrics()
-    print(f"{name}: {rollout.info['plant_steps']} plant steps, {rollout.info['controller_samples']} "
-          f"controller samples in {rollout.wall_time:.2f} s wall, "
-          f"{rollout.info['cpu_time_s']:.2f} s CPU ({rollout.info['integrator']})")
-    for j in range(rollout.q.shape[1]):
-        print(f"  joint {j + 1}: " + "  ".join(
-            f"int_{s:g}^{duration:g} |{q}| = {metrics[f'{q}_{s:g}'][j]:.4f}" for q, s in rollout.windows))
+    return report("case2", rollout, args.out / experiment.name, title=experiment.name,
+                  controller=experiment.controller, allow_unbounded=args.allow_unbounded)

@@ -34,19 +34,21 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from wamrc.cli import input_error
+from gen.files import write_atomically
+from wamrc.cli import check_output_folder, input_error
 from wamrc.control.gains import THESIS_GAINS, RepetitiveGains
 from wamrc.control.repetitive import THESIS_CUTOFF, corrected_delay
 from wamrc.experiments.figures import new_figure, save_figure
 from wamrc.experiments.metrics import HIGH_FREQUENCY
 from wamrc.experiments.runner import BOUND, THESIS_CT, designed_gains, loop_as_built
-from wamrc.experiments.schema import ExperimentError, load_experiment, parse_experiment, spec_to_toml
+from wamrc.experiments.schema import ExperimentError, load_experiment, parse_experiment, safe_name, spec_to_toml
 from wamrc.experiments.sweep import execute
 
 VELOCITY_CUTOFF = 100.0
@@ -55,6 +57,9 @@ ENCODER = {"encoder_counts": 4096}
 FILTERED = {**ENCODER, "velocity_cutoff": VELOCITY_CUTOFF}
 DIFFERENCED = {**ENCODER, "velocity_cutoff": math.inf}
 DELAYED = {"actuator_delay": 1}
+WHITE_NOISE = {"position_noise": 1e-4}
+"""Position noise that is not periodic: on a periodic task the encoder's quantisation error is
+itself periodic (the repetitive element learns it away), white noise is not."""
 CONDITIONS: tuple[tuple[str, float, dict], ...] = (
     ("ideal, 1 kHz (thesis)", 1e-3, {}),
     ("ideal, 500 Hz", 2e-3, {}),
@@ -66,6 +71,10 @@ CONDITIONS: tuple[tuple[str, float, dict], ...] = (
     ("as built: encoder, filtered qd, 1 sample delay, 1 kHz", 1e-3, {**FILTERED, **DELAYED}),
     ("as built: encoder, filtered qd, 1 sample delay, 500 Hz", 2e-3, {**FILTERED, **DELAYED}),
     ("noise 1e-4 rad, 1e-2 rad/s, 1 kHz", 1e-3, {"position_noise": 1e-4, "velocity_noise": 1e-2}),
+    ("as built + white position noise 1e-4 rad: differenced qd, 1 sample delay, 1 kHz", 1e-3,
+     {**DIFFERENCED, **DELAYED, **WHITE_NOISE}),
+    ("as built + white position noise 1e-4 rad: filtered qd, 1 sample delay, 1 kHz", 1e-3,
+     {**FILTERED, **DELAYED, **WHITE_NOISE}),
     ("torque saturation, 1 kHz", 1e-3, {"saturation": True}),
     ("real WAM: 500 Hz, encoder, filtered qd, 1 sample delay, saturation", 2e-3,
      {**FILTERED, **DELAYED, "saturation": True}),
@@ -85,6 +94,9 @@ METRIC_TITLES = {"e_ss": "steady-state Σ_j ∫abs(e_j) dt [rad s]", "e_peak": "
                  "tau_ratio": "peak abs(tau) / effort (the robot file's continuous torque)",
                  "feedback": "feedback effort Σ_j ∫0-T abs(u_j - r''_j) dt [rad/s]",
                  "u_hf": f"RMS of u above {HIGH_FREQUENCY:g} Hz, largest joint, steady state [rad/s²]"}
+MAX_DURATION = 600.0
+"""s: the study's rollouts (327 of them) at most 10 min each."""
+MAX_ROUNDING = 10
 SUMMARY = ("e_ss", "e_peak", "tau_ratio", "u_0", "feedback", "u_hf")
 """The summary metrics of the CSV (wamrc.experiments.runner.Rollout.summary)."""
 
@@ -130,7 +142,7 @@ def documents(duration: float, conditions, laws: tuple[Contender, ...]) -> list[
     work = []
     for index, (condition, sample_time, imperfections) in enumerate(conditions):
         for contender in laws:
-            document = {**base, "name": f"{condition} {contender.name}", "duration": duration,
+            document = {**base, "name": safe_name(f"{condition} {contender.name}"), "duration": duration,
                         "sample_time": sample_time, "controller": contender.controller,
                         "imperfections": {**base["imperfections"], **imperfections}}
             work.append((document, index, f"{condition}|{contender.name}", 0))
@@ -259,13 +271,14 @@ def certificates_markdown(laws: tuple[Contender, ...], conditions=CONDITIONS) ->
 
 
 def write_csv(rows: dict, laws: tuple[Contender, ...], conditions: list[str], path: Path) -> None:
-    with path.open("w", newline="") as stream:
-        writer = csv.writer(stream)
-        writer.writerow(["condition", "controller", *SUMMARY, "bounded"])
-        for condition in conditions:
-            for contender in laws:
-                row = rows[(condition, contender.name)]
-                writer.writerow([condition, contender.name, *(repr(row[m]) for m in SUMMARY), row["bounded"]])
+    stream = io.StringIO()
+    writer = csv.writer(stream)
+    writer.writerow(["condition", "controller", *SUMMARY, "bounded"])
+    for condition in conditions:
+        for contender in laws:
+            row = rows[(condition, contender.name)]
+            writer.writerow([condition, contender.name, *(repr(row[m]) for m in SUMMARY), row["bounded"]])
+    write_atomically(path, stream.getvalue())
 
 
 def comparisons(laws: tuple[Contender, ...]) -> list[tuple[str, str]]:
@@ -392,10 +405,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    if not args.duration >= 0.1:
-        raise input_error("robustness", f"--duration must be at least 0.1 s, got {args.duration:g}")
-    if args.rounding < 0:
-        raise input_error("robustness", f"--rounding must be at least 0, got {args.rounding}")
+    if not 0.1 <= args.duration <= MAX_DURATION:
+        raise input_error("robustness", f"--duration must be from 0.1 to {MAX_DURATION:g} s, got {args.duration:g}")
+    if not 0 <= args.rounding <= MAX_ROUNDING:
+        raise input_error("robustness", f"--rounding must be from 0 to {MAX_ROUNDING}, got {args.rounding}")
+    if args.workers is not None and not 1 <= args.workers <= 1024:
+        raise input_error("robustness", f"--workers must be from 1 to 1024, got {args.workers}")
+    check_output_folder("robustness", args.out)
     try:
         laws = contenders()
         conditions = [c for c, _, _ in CONDITIONS]
@@ -409,7 +425,7 @@ def main(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     names = [c.name for c in laws]
     text = table_markdown(rows, laws, conditions, args.duration, certificates_markdown(laws))
-    (args.out / "robustness.md").write_text(text)
+    write_atomically(args.out / "robustness.md", text)
     write_csv(rows, laws, conditions + [c for c, _, _ in mismatch], args.out / "robustness.csv")
     crossings = mismatch_crossings(rows, comparisons(laws))
     mismatch_text = "\n".join(["# Period mismatch: when does CT beat RC?", "",
@@ -417,7 +433,7 @@ def main(args: argparse.Namespace) -> int:
                                "|---|" + "---|" * len(names)]
                               + [f"| {m:+g} % | " + " | ".join(_cell(rows[(f'{m:+g} %', n)], "e_ss") for n in names)
                                  + " |" for m in MISMATCHES] + ["", *crossings, ""])
-    (args.out / "mismatch.md").write_text(mismatch_text)
+    write_atomically(args.out / "mismatch.md", mismatch_text)
     figures = plot_table(rows, names, conditions, args.out / "figures") + [plot_mismatch(rows, names,
                                                                                        args.out / "figures")]
     print(text)
@@ -425,7 +441,7 @@ def main(args: argparse.Namespace) -> int:
     written = "robustness.md, robustness.csv, mismatch.md"
     if args.rounding:
         rounding_text = rounding_markdown(rows, laws, conditions + [c for c, _, _ in mismatch], args.rounding)
-        (args.out / "rounding.md").write_text(rounding_text)
+        write_atomically(args.out / "rounding.md", rounding_text)
         print(rounding_text)
         written += ", rounding.md"
     print(f"wrote {args.out}/{written} and {len(figures)} figures")

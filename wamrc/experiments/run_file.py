@@ -23,12 +23,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from gen.emit.folder import replace_folder
 from wamrc.cli import check_output_folder, input_error, warn
-from wamrc.experiments.case2 import plot_rollout, print_rollout, write_metrics
-from wamrc.experiments.runner import ENGINES, Resolved, Rollout, resolve, simulate, write_log
+from wamrc.experiments.outputs import report
+from wamrc.experiments.runner import ENGINES, Resolved, Rollout, resolve, simulate
 from wamrc.experiments.schema import ExperimentError, load_experiment, shipped_experiments
-from wamrc.experiments.verdict import EXIT_UNBOUNDED, certificates, findings
+from wamrc.experiments.verdict import EXIT_UNBOUNDED, certificates
 from wamrc.plant.closed_loop import DivergedError
 
 COMMAND = "run"
@@ -72,40 +71,19 @@ def main(args: argparse.Namespace) -> int:
         print(f"python -m wamrc {COMMAND}: unbounded: {spec.name}: {error}; nothing written (exit {EXIT_UNBOUNDED})",
               file=sys.stderr)
         return EXIT_UNBOUNDED
-    return report(COMMAND, rollout, resolved, args.out / spec.name, spec.name, args.allow_unbounded,
-                  {"certificates": [loop.describe() for loop in loops]})
+    return report(COMMAND, rollout, args.out / spec.name, title=spec.name, controller=controller_label(resolved),
+                  log=spec.log, allow_unbounded=args.allow_unbounded,
+                  extra={"resolved": resolved_document(resolved, rollout),
+                         "certificates": [loop.describe() for loop in loops]})
 
 
-def report(command: str, rollout: Rollout, resolved: Resolved, folder: Path, title: str, allow_unbounded: bool,
-           extra: dict | None = None) -> int:
-    """Write the rollout's folder (replaced atomically), print its metrics, summary and verdict;
-    the exit status (module docstring)."""
-    spec = resolved.spec
-    problems = findings(rollout)
-    document = {"resolved": {"gains": resolved.gains.as_dict(), "rc_delay_s": resolved.delay,
-                             "task_period_s": resolved.task_period, "design_period_s": resolved.design_period,
-                             "steady_from_s": resolved.steady_from, "late_from_s": rollout.late_from},
-                "verdict": {"trusted": not problems, "findings": problems}, **(extra or {})}
+def controller_label(resolved: Resolved) -> str:
+    """The figures' label: "rc" if some joint runs the repetitive law, else "ct"."""
+    return "rc" if resolved.repetitive.any() else "ct"
 
-    def fill(staging: Path) -> None:
-        plot_rollout(rollout, staging, "rc" if resolved.repetitive.any() else "ct", title)
-        if spec.log:
-            write_log(rollout, staging / "signals.csv")
-        write_metrics(rollout, staging, document)  # metrics.json last: the folder is complete
 
-    try:
-        replace_folder(folder, fill, lambda path: (path / "metrics.json").is_file())
-    except OSError as error:
-        raise input_error(command, f"{error.filename or folder}: --out: {error.strerror or error}") from None
-    print_rollout(title, rollout, spec.duration)
-    summary = rollout.summary()
-    print("  " + ", ".join(f"{key} = {value:.4g}" if isinstance(value, float) else f"{key} = {value}"
-                           for key, value in summary.items()))
-    print(f"  verdict: {'; '.join(problems) if problems else 'bounded, no joint at its limit'}")
-    print(f"wrote {folder}/")
-    if not problems:
-        return 0
-    status = 0 if allow_unbounded else EXIT_UNBOUNDED
-    print(f"python -m wamrc {command}: {'warning' if allow_unbounded else 'unbounded'}: {title}: "
-          f"{'; '.join(problems)} (exit {status})", file=sys.stderr)
-    return status
+def resolved_document(resolved: Resolved, rollout: Rollout) -> dict:
+    """metrics.json's "resolved": the gains, the RC's delay, the periods and the summary's windows."""
+    return {"gains": resolved.gains.as_dict(), "rc_delay_s": resolved.delay, "task_period_s": resolved.task_period,
+            "design_period_s": resolved.design_period, "steady_from_s": resolved.steady_from,
+            "late_from_s": rollout.late_from}

@@ -37,18 +37,21 @@ import argparse
 import copy
 import csv
 import hashlib
+import io
 import json
 import math
 import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
 import numpy as np
 
-from wamrc.cli import input_error, progress_bar
-from wamrc.experiments.schema import (EXPERIMENTS_DIR, ExperimentError, load_experiment, parse_experiment, read_toml,
-                                      spec_to_toml)
+from wamrc.cli import check_output_folder, input_error, progress_bar
+from gen.files import MEBIBYTE, UnreadableFile, read_text, shown, write_atomically
+from wamrc.experiments.schema import (MAX_NAME_LENGTH, ExperimentError, _Table, load_experiment, parse_experiment,
+                                      read_toml, safe_name, shipped_path, shipped_sweeps, spec_to_toml)
 
 METRICS = ("e_ss", "e_peak", "tau_ratio", "u_0", "feedback", "u_hf")
 """The rollout summary metrics (wamrc.experiments.runner.Rollout.summary)."""
@@ -71,45 +74,54 @@ class Sweep:
         return hashlib.sha256(text.encode()).hexdigest()
 
 
+SCALAR_SAMPLES = ("encoder_counts", "velocity_cutoff", "position_noise", "velocity_noise", "period_mismatch",
+                  "actuator_delay", "jitter", "missed_steps", "payload.mass")
+"""The imperfections a sweep can draw as one number per run (encoder_counts and actuator_delay rounded)."""
+VECTOR_SAMPLES = ("parameter_scale", "link_scale", "transmission", "payload.com")
+"""The imperfections drawn element-wise: 10 N, N, N and 3 values."""
+INTEGER_SAMPLES = ("encoder_counts", "actuator_delay")
+MAX_RUNS = 100_000
+MAX_CONTROLLERS = 32
+
+
 def load_sweep(path: Path) -> Sweep:
     """Read and check a sweep file (its base experiment and every controller are resolved once,
-    so a bad field fails here, before any task runs); raises ExperimentError."""
+    so a bad field fails here, before any task runs; `check_draws` checks every run's draws);
+    raises ExperimentError."""
     data = read_toml(path)
-    for key in data:
-        if key not in ("experiment", "duration", "imperfections", "controller", "sample"):
-            raise ExperimentError(path, key, "unknown field (expected experiment, duration, [imperfections], "
-                                             "[[controller]], [sample])")
-    name = data.get("experiment")
-    if not isinstance(name, str):
+    table = _Table(path, data)
+    table.known(("experiment", "duration", "imperfections", "controller", "sample"))
+    name = table.path("experiment", Path("."))
+    if name is None:
         raise ExperimentError(path, "experiment", "missing: the base experiment file or shipped name")
     base_path = path.parent / name
-    base_spec = load_experiment(base_path if base_path.is_file() else name)
+    try:
+        base_spec = load_experiment(base_path if base_path.is_file() else name)
+    except ExperimentError as error:
+        raise ExperimentError(path, "experiment", str(error)) from None
     base = spec_to_toml(base_spec)
     if "duration" in data:
-        base["duration"] = data["duration"]
-    if not isinstance(data.get("imperfections", {}), dict):
-        raise ExperimentError(path, "imperfections", "must be a table")
-    base["imperfections"] = {**base.get("imperfections", {}), **data.get("imperfections", {})}
+        base["duration"] = table.number("duration", positive=True)
+    base["imperfections"] = {**base.get("imperfections", {}), **table.table("imperfections").data}
+    parse_experiment(copy.deepcopy(base), path)  # the sweep's own fields, named as the sweep file's
+    rows = data.get("controller", [])
+    if not isinstance(rows, list) or not all(isinstance(row, dict) for row in rows) or len(rows) > MAX_CONTROLLERS:
+        raise ExperimentError(path, "controller", f"must be an array of at most {MAX_CONTROLLERS} [[controller]] "
+                                                  "tables")
     controllers = []
-    for i, row in enumerate(data.get("controller", [])):
-        if not isinstance(row, dict) or not isinstance(row.get("name"), str):
-            raise ExperimentError(path, f"controller[{i + 1}].name", "missing: every [[controller]] needs a name")
-        controllers.append((row["name"], {key: value for key, value in row.items() if key != "name"}))
+    for i, row in enumerate(rows):
+        label = row.get("name")
+        if not isinstance(label, str) or not label or len(label) > MAX_NAME_LENGTH or not label.isprintable():
+            raise ExperimentError(path, f"controller[{i + 1}].name", f"every [[controller]] needs a name of 1 to "
+                                                                     f"{MAX_NAME_LENGTH} printable characters, "
+                                                                     f"got {shown(label)}")
+        controllers.append((label, {key: value for key, value in row.items() if key != "name"}))
     if not controllers:
         controllers = [("base", base["controller"])]
-    if len({name for name, _ in controllers}) != len(controllers):
-        raise ExperimentError(path, "controller", "the names must be unique")
-    sample = []
-    for key, value in data.get("sample", {}).items():
-        if not isinstance(value, dict) or len(value) != 1 or next(iter(value)) not in DISTRIBUTIONS:
-            raise ExperimentError(path, f"sample.{key}", f"must be {{uniform = [lo, hi]}} or {{normal = [mean, std]}}, "
-                                                         f"got {value!r}")
-        kind, parameters = next(iter(value.items()))
-        if not isinstance(parameters, list) or len(parameters) != 2 or not all(
-                isinstance(p, (int, float)) and math.isfinite(p) for p in parameters):
-            raise ExperimentError(path, f"sample.{key}.{kind}", f"needs two finite numbers, got {parameters!r}")
-        sample.append((key, kind, (float(parameters[0]), float(parameters[1]))))
-    sweep = Sweep(base, tuple(controllers), tuple(sample), path)
+    if len({safe_name(name) for name, _ in controllers}) != len(controllers):
+        raise ExperimentError(path, "controller", "the names must be unique (as folder names: "
+                                                  f"{[safe_name(name) for name, _ in controllers]})")
+    sweep = Sweep(base, tuple(controllers), _distributions(table), path)
     for name, controller in sweep.controllers:
         document = experiment_document(sweep, controller, 0, 0)
         try:
@@ -121,6 +133,44 @@ def load_sweep(path: Path) -> Sweep:
             controller.pop("design", None)
             sweep = _with_controller(sweep, name, controller)
     return sweep
+
+
+def _distributions(table: _Table) -> tuple[tuple[str, str, tuple[float, float]], ...]:
+    """The [sample] table: for each drawn imperfection {uniform = [lo, hi]} (lo <= hi) or {normal
+    = [mean, std]} (std >= 0)."""
+    sample = table.table("sample")
+    result = []
+    for key, value in sample.data.items():
+        if key not in SCALAR_SAMPLES + VECTOR_SAMPLES:
+            raise sample.error(shown(key)[1:-1], f"cannot be sampled (expected one of "
+                                                 f"{sorted(SCALAR_SAMPLES + VECTOR_SAMPLES)})")
+        if not isinstance(value, dict) or len(value) != 1 or next(iter(value)) not in DISTRIBUTIONS:
+            raise sample.error(key, f"must be {{uniform = [lo, hi]}} or {{normal = [mean, std]}}, got {shown(value)}")
+        kind, parameters = next(iter(value.items()))
+        where = _Table(table.source, value, f"sample.{key}.")
+        numbers = where.numbers(kind, 2)
+        if numbers is None or (kind == "uniform" and not numbers[0] <= numbers[1]):
+            raise where.error(kind, f"needs two finite numbers lo <= hi, got {shown(parameters)}")
+        if kind == "normal" and not numbers[1] >= 0.0:
+            raise where.error(kind, f"needs a standard deviation >= 0, got {shown(parameters)}")
+        result.append((key, kind, numbers))
+    return tuple(result)
+
+
+def check_draws(sweep: Sweep, work: list[tuple[dict, int, str, int]]) -> None:
+    """Every run's experiment checked as the runner will (schema and runner.check; the reference
+    and the gains are those of run 0, checked by load_sweep), so that no task fails on its draws;
+    ExperimentError naming the run and the field."""
+    from gen.robot import load
+    from wamrc.experiments.runner import check
+
+    robot = load(sweep.base["robot"])
+    for document, run, controller, _ in work:
+        try:
+            check(parse_experiment(copy.deepcopy(document), sweep.source), robot)
+        except ExperimentError as error:
+            raise ExperimentError(sweep.source, f"sample: run {run} ({controller}) draws {error.field}",
+                                  error.reason) from None
 
 
 def _with_controller(sweep: Sweep, name: str, controller: dict) -> Sweep:
@@ -137,20 +187,20 @@ def experiment_document(sweep: Sweep, controller: dict, seed: int, run: int) -> 
     """The experiment of one rollout: the base with this controller and run's draws."""
     document = copy.deepcopy(sweep.base)
     document["controller"] = copy.deepcopy(controller)
-    document["name"] = f"{sweep.source.stem}_run{run}"
+    document["name"] = safe_name(f"{sweep.source.stem}_run{run}")
     imperfections = document.setdefault("imperfections", {})
     own = run_seed(seed, run)
     imperfections["seed"] = own
     rng = np.random.default_rng(own)
     ndof = len(_robot_links(document["robot"]))
-    sizes = {"parameter_scale": 10 * ndof, "link_scale": ndof, "transmission": ndof}
+    sizes = {"parameter_scale": 10 * ndof, "link_scale": ndof, "transmission": ndof, "payload.com": 3}
     for key, kind, (a, b) in sweep.sample:
         size = sizes.get(key)
         draw = rng.uniform(a, b, size) if kind == "uniform" else rng.normal(a, b, size)
         value = draw.tolist() if size else float(draw)
         if key.startswith("payload."):
             imperfections.setdefault("payload", {"mass": 0.0})[key.split(".", 1)[1]] = value
-        elif key == "encoder_counts" or key == "actuator_delay":
+        elif key in INTEGER_SAMPLES:
             imperfections[key] = int(round(value))
         else:
             imperfections[key] = value
@@ -214,9 +264,15 @@ def execute(work: list[tuple], scheduler: str | None, workers: int | None,
                 cluster.close()
 
 
+MAX_RUNS_FILE_BYTES = 256 * MEBIBYTE
+"""OUT/runs.csv, read back to resume (a row is ~200 bytes)."""
+
+
 class RunsFile:
     """OUT/runs.csv, appended row by row (flushed), with OUT/sweep.json naming the sweep it
-    belongs to; `done` holds the (run, controller) already there."""
+    belongs to; `done` holds the (run, controller) already there. Both are read back as a
+    hostile file is (gen.files: regular files only, size-capped); a last row cut short by a
+    killed sweep is dropped (rerun), any other bad row is an ExperimentError naming its line."""
 
     def __init__(self, out: Path, sweep: Sweep, seed: int, sample_keys: Iterable[str]):
         self.path = out / "runs.csv"
@@ -224,12 +280,15 @@ class RunsFile:
         out.mkdir(parents=True, exist_ok=True)
         header = {"fingerprint": sweep.fingerprint(seed), "sweep": str(sweep.source), "seed": seed}
         record = out / "sweep.json"
-        if record.is_file() and self.path.is_file():
-            if json.loads(record.read_text()).get("fingerprint") != header["fingerprint"]:
+        if record.exists() and self.path.exists():
+            if _read_record(record).get("fingerprint") != header["fingerprint"]:
                 raise ExperimentError(out, "--out", "holds the runs of another sweep or seed: choose another folder")
+            text = _read(self.path)
+            if not text.endswith("\n"):  # the last row was cut short: drop it, it is rerun
+                write_atomically(self.path, text[:text.rfind("\n") + 1])
         else:
-            record.write_text(json.dumps(header, indent=2) + "\n")
-            self.path.write_text(",".join(self.columns) + "\n")
+            write_atomically(record, json.dumps(header, indent=2) + "\n")
+            write_atomically(self.path, ",".join(self.columns) + "\n")
         self.done = {(int(row["run"]), row["controller"]) for row in read_rows(self.path)}
         self._stream = self.path.open("a", newline="")
         self._writer = csv.DictWriter(self._stream, self.columns, extrasaction="ignore")
@@ -242,18 +301,40 @@ class RunsFile:
         self._stream.close()
 
 
+def _read(path: Path) -> str:
+    try:
+        return read_text(path, MAX_RUNS_FILE_BYTES)
+    except UnreadableFile as error:
+        raise ExperimentError(path, "file", error.reason) from None
+
+
+def _read_record(path: Path) -> dict:
+    try:
+        record = json.loads(_read(path))
+    except ValueError as error:
+        raise ExperimentError(path, "file", f"not the JSON record of a sweep ({error})") from None
+    if not isinstance(record, dict):
+        raise ExperimentError(path, "file", "not the JSON record of a sweep")
+    return record
+
+
 def read_rows(path: Path) -> list[dict[str, Any]]:
-    """The rows of a runs.csv, numbers parsed."""
+    """The complete rows of a runs.csv, numbers parsed; ExperimentError naming a bad line."""
+    lines = _read(path).splitlines(keepends=True)
     rows = []
-    with path.open(newline="") as stream:
-        for row in csv.DictReader(stream):
+    reader = csv.DictReader(line for line in lines if line.endswith("\n"))
+    for number, row in enumerate(reader, 2):
+        try:
             parsed: dict[str, Any] = dict(row)
             parsed["run"], parsed["seed"] = int(row["run"]), int(row["seed"])
             parsed["bounded"] = row["bounded"] == "True"
             for key in row:
-                if key in (*METRICS, "diverged_at") or key.startswith("sample."):
+                if key in (*METRICS, "diverged_at") or (key or "").startswith("sample."):
                     parsed[key] = float(row[key]) if row[key] not in ("", None) else math.nan
-            rows.append(parsed)
+        except (KeyError, TypeError, ValueError) as error:
+            raise ExperimentError(path, f"line {number}", f"not a row of this sweep ({shown(str(error))}): delete the "
+                                                          "folder or choose another --out") from None
+        rows.append(parsed)
     return rows
 
 
@@ -271,7 +352,8 @@ def run_sweep(sweep: Sweep, runs: int, seed: int, out: Path, scheduler: str | No
               workers: int | None = None) -> list[dict]:
     """Run (or resume) the sweep into `out`; returns every row of runs.csv."""
     work = tasks(sweep, runs, seed)
-    scalar_keys = [key for key, _, _ in sweep.sample if key not in ("parameter_scale", "link_scale", "transmission")]
+    check_draws(sweep, work)
+    scalar_keys = [key for key, _, _ in sweep.sample if key not in VECTOR_SAMPLES]
     runs_file = RunsFile(out, sweep, seed, scalar_keys)
     samples = {(run, name): _sampled_scalars(document, sweep) for document, run, name, _ in work}
     pending = [item for item in work if (item[1], item[2]) not in runs_file.done]
@@ -308,18 +390,19 @@ def write_summary(rows: list[dict], controllers: list[str], out: Path, title: st
     lines = [f"# {title}", "", f"{len(rows)} rollouts; statistics over the runs that did not diverge; bounded: steady-state "
              "peak |e| below runner.BOUND = 0.1 rad.", "",
              "| controller | runs | bounded | metric | mean | p5 | p50 | p95 |", "|---|---|---|---|---|---|---|---|"]
-    with (out / "summary.csv").open("w", newline="") as stream:
-        writer = csv.writer(stream)
-        writer.writerow(["controller", "runs", "bounded_share", "metric", "mean", "p5", "p50", "p95"])
-        for name in controllers:
-            s = stats[name]
-            for metric in METRICS:
-                values = [s[metric][key] for key in ("mean", "p5", "p50", "p95")]
-                writer.writerow([name, int(s["runs"]["count"]), f"{s['runs']['bounded']:.4g}", metric,
-                                 *(f"{v:.6g}" for v in values)])
-                lines.append(f"| {name} | {int(s['runs']['count'])} | {100 * s['runs']['bounded']:.0f} % | {metric} | "
-                             + " | ".join(f"{v:.4g}" for v in values) + " |")
-    (out / "summary.md").write_text("\n".join(lines) + "\n")
+    table = io.StringIO()
+    writer = csv.writer(table, lineterminator="\n")
+    writer.writerow(["controller", "runs", "bounded_share", "metric", "mean", "p5", "p50", "p95"])
+    for name in controllers:
+        s = stats[name]
+        for metric in METRICS:
+            values = [s[metric][key] for key in ("mean", "p5", "p50", "p95")]
+            writer.writerow([name, int(s["runs"]["count"]), f"{s['runs']['bounded']:.4g}", metric,
+                             *(f"{v:.6g}" for v in values)])
+            lines.append(f"| {name} | {int(s['runs']['count'])} | {100 * s['runs']['bounded']:.0f} % | {metric} | "
+                         + " | ".join(f"{v:.4g}" for v in values) + " |")
+    write_atomically(out / "summary.csv", table.getvalue())
+    write_atomically(out / "summary.md", "\n".join(lines) + "\n")
     _figures(rows, controllers, out / "figures")
     return out / "summary.md"
 
@@ -353,54 +436,68 @@ def _figures(rows: list[dict], controllers: list[str], folder: Path) -> None:
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("sweep", type=Path, metavar="SWEEP.toml",
-                        help=f"a sweep file, or a shipped one: {', '.join(sorted(p.stem for p in EXPERIMENTS_DIR.glob('sweep_*.toml')))}")
+                        help=f"a sweep file, or a shipped one: {', '.join(shipped_sweeps())}")
     parser.add_argument("--runs", type=int, default=20, help="number of sampled runs N (default %(default)s)")
     parser.add_argument("--seed", type=int, default=0, help="the sweep's seed S (default %(default)s)")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
                         help="tcp://HOST:PORT of a Dask scheduler, or 'serial' (default: a LocalCluster on this machine)")
     parser.add_argument("--workers", type=int, default=None, help="LocalCluster workers (default: the cores)")
     parser.add_argument("--replay", type=int, default=None, metavar="RUN", help="rerun run RUN alone, full output")
+    parser.add_argument("--allow-unbounded", action="store_true",
+                        help="--replay: exit 0 even if a replayed run is not bounded or reaches a joint limit")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default results/sweep/NAME)")
 
 
-def shipped_or_path(path: Path) -> Path:
-    if not path.exists() and len(path.parts) == 1 and (EXPERIMENTS_DIR / f"{path.name.removesuffix('.toml')}.toml").is_file():
-        return EXPERIMENTS_DIR / f"{path.name.removesuffix('.toml')}.toml"
-    return path
-
-
 def main(args: argparse.Namespace) -> int:
-    if args.runs < 1:
-        raise input_error("sweep", f"--runs must be at least 1, got {args.runs}")
-    if args.seed < 0:
-        raise input_error("sweep", f"--seed must be >= 0, got {args.seed}")
-    path = shipped_or_path(args.sweep)
-    out = args.out or Path("results/sweep") / path.stem
+    if not 1 <= args.runs <= MAX_RUNS:
+        raise input_error("sweep", f"--runs must be from 1 to {MAX_RUNS}, got {args.runs}")
+    if not 0 <= args.seed < 2 ** 64:
+        raise input_error("sweep", f"--seed must be an integer from 0 to 2^64 - 1, got {args.seed}")
+    if args.workers is not None and not 1 <= args.workers <= 1024:
+        raise input_error("sweep", f"--workers must be from 1 to 1024, got {args.workers}")
+    if args.replay is not None and not 0 <= args.replay < MAX_RUNS:
+        raise input_error("sweep", f"--replay must be a run from 0 to {MAX_RUNS - 1}, got {args.replay}")
     try:
+        path = shipped_path(args.sweep, shipped_sweeps(), "sweep")
+        out = args.out or Path("results/sweep") / safe_name(path.stem)
+        check_output_folder("sweep", out)
         sweep = load_sweep(path)
         if args.replay is not None:
             return _replay(sweep, args, out)
         rows = run_sweep(sweep, args.runs, args.seed, out, args.scheduler, args.workers)
     except ExperimentError as error:
         raise input_error("sweep", str(error)) from None
+    except OSError as error:
+        raise input_error("sweep", f"{error.filename or out}: --out: {error.strerror or error}") from None
     summary = write_summary(rows, [name for name, _ in sweep.controllers], out,
-                            f"Sweep {path.stem}: {args.runs} runs, seed {args.seed}")
+                            f"Sweep {safe_name(path.stem)}: {args.runs} runs, seed {args.seed}")
     print(summary.read_text())
     print(f"wrote {out}/runs.csv, summary.md, summary.csv, figures/")
     return 0
 
 
 def _replay(sweep: Sweep, args: argparse.Namespace, out: Path) -> int:
-    from wamrc.experiments.case2 import plot_rollout, write_metrics
+    """Run `args.replay` of every controller, each written like `python -m wamrc run` into
+    OUT/replay_runI/CONTROLLER; the worst exit status (run_file.report)."""
+    from wamrc.experiments.outputs import report
+    from wamrc.experiments.run_file import controller_label, resolved_document
     from wamrc.experiments.runner import resolve, simulate
+    from wamrc.experiments.verdict import EXIT_UNBOUNDED
+    from wamrc.plant.closed_loop import DivergedError
 
+    status = 0
     for name, controller in sweep.controllers:
         document = experiment_document(sweep, controller, args.seed, args.replay)
         resolved = resolve(parse_experiment(document, sweep.source))
-        rollout = simulate(resolved)
-        folder = out / f"replay_run{args.replay}" / name.replace(" ", "_")
-        write_metrics(rollout, folder)
-        plot_rollout(rollout, folder, "rc" if resolved.repetitive.any() else "ct", f"run {args.replay}: {name}")
-        print(f"run {args.replay}, {name}: " + ", ".join(f"{k} = {v!r}" for k, v in rollout.summary().items()))
+        try:
+            rollout = simulate(resolved)
+        except DivergedError as error:
+            print(f"python -m wamrc sweep: unbounded: run {args.replay}, {name}: {error}", file=sys.stderr)
+            status = EXIT_UNBOUNDED
+            continue
+        status = max(status, report("sweep", rollout, out / f"replay_run{args.replay}" / safe_name(name),
+                                    title=f"run {args.replay}: {name}", controller=controller_label(resolved),
+                                    allow_unbounded=args.allow_unbounded,
+                                    extra={"resolved": resolved_document(resolved, rollout)}))
     print(f"wrote {out}/replay_run{args.replay}/")
-    return 0
+    return status

@@ -37,12 +37,12 @@ from typing import Callable
 
 import numpy as np
 
+from gen.files import atomic_writer, write_atomically
 from gen.robot import load
-from wamrc.cli import input_error, progress_bar
+from wamrc.cli import check_output_folder, input_error, progress_bar
 from wamrc.control.gains import THESIS_GAINS, RepetitiveGains
 from wamrc.experiments.case2 import (
     METRICS,
-    SIGNALS,
     SIMULATION_OPTIONS,
     Experiment,
     Rollout,
@@ -52,6 +52,7 @@ from wamrc.experiments.case2 import (
 )
 from wamrc.experiments.figures import COLORS, label_axes, new_figure, save_figure
 from wamrc.experiments.metrics import HIGH_FREQUENCY, STEADY_STATE_FROM, format_metric
+from wamrc.experiments.outputs import SIGNALS
 from wamrc.experiments.thesis_tables import CASE2_TABLES as THESIS
 from wamrc.experiments.thesis_tables import Row
 from wamrc.plant.simulator import PlantOptions
@@ -62,6 +63,8 @@ COLUMNS = METRICS
 """(quantity, window start [s]) of the tables' column pairs, each RC then CT."""
 COLUMN_TITLES = {("e", 17.0): "∫17-60 abs(e)", ("u", 17.0): "∫17-60 abs(u)", ("e", 0.0): "∫0-60 abs(e)",
                  ("u", 0.0): "∫0-60 abs(u)"}
+MAX_DURATION = 600.0
+"""s per rollout (the tables run 120)."""
 FIGURE_JOINTS = (0, 1, 2)
 """Joints whose signals are kept for the figures (the thesis plots joints 1-3)."""
 
@@ -256,7 +259,7 @@ def describe_plant(options: PlantOptions) -> str:
 
 def write_csv(path: Path, results: dict[Experiment, Result], duration: float) -> None:
     """tables.csv: one line per cell of Tables 2-5 (ours and the thesis')."""
-    with path.open("w", newline="") as stream:
+    with atomic_writer(path) as stream:
         writer = csv.writer(stream)
         writer.writerow(["table", "trajectory", "joint", "row", "quantity", "window_s", "controller", "ours", "thesis"])
         for table in TABLES:
@@ -454,7 +457,7 @@ def write_baselines_csv(path: Path, results: dict[Experiment, Result], duration:
     controller, every metric, and the samples at the joint's position / effort / velocity limit."""
     keys = ("e_17", "u_17", "e_0", "u_0", "feedback_0", "u_hf", "tau_peak")
     labels = {(v.controller, (v.gains.kp, v.gains.kd, v.gains.krc)): v.label for v in table_variants}
-    with path.open("w", newline="") as stream:
+    with atomic_writer(path) as stream:
         writer = csv.writer(stream)
         writer.writerow(["experiment", "trajectory", "controller", "kp", "kd", "krc", "description", "d0", "d1",
                          "joint", *keys, "samples_at_position_limit", "samples_over_effort",
@@ -620,11 +623,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    if not args.duration > STEADY_STATE_FROM:
+    if not STEADY_STATE_FROM < args.duration <= MAX_DURATION:
         raise input_error("tables", f"--duration must exceed {STEADY_STATE_FROM:g} s (the steady-state "
-                          f"columns start there), got {args.duration:g}")
-    if args.jobs < 1:
-        raise input_error("tables", f"--jobs must be at least 1, got {args.jobs}")
+                          f"columns start there) and be at most {MAX_DURATION:g} s, got {args.duration:g}")
+    if not 1 <= args.jobs <= 1024:
+        raise input_error("tables", f"--jobs must be from 1 to 1024, got {args.jobs}")
+    check_output_folder("tables", args.out)
     robot = load("wam7")
     load_generated(robot, args.generated, "tables")  # checked (and compiled) once, before the workers
     args.out.mkdir(parents=True, exist_ok=True)
@@ -642,7 +646,7 @@ def main(args: argparse.Namespace) -> int:
         jobs += baseline_experiments(args.duration, table_variants)
     every = run_all(jobs, options, args.generated, args.jobs, "tables")
     results = {experiment: every[experiment] for experiment in reproduction}
-    (args.out / "tables.md").write_text(markdown_tables(results, args.duration, options))
+    write_atomically(args.out / "tables.md", markdown_tables(results, args.duration, options))
     write_csv(args.out / "tables.csv", results, args.duration)
     figures = plot_figures(results, args.duration, args.out / "figures")
     check_text = ("(skipped)" if args.no_integrator_check or options.integrator == "RK4"
@@ -650,10 +654,10 @@ def main(args: argparse.Namespace) -> int:
     checks = conclusions(results, args.duration)
     baselines = ""
     if table_variants:
-        (args.out / "baselines.md").write_text(baselines_markdown(every, args.duration, table_variants, options))
+        write_atomically(args.out / "baselines.md", baselines_markdown(every, args.duration, table_variants, options))
         write_baselines_csv(args.out / "baselines.csv", every, args.duration, table_variants)
         baselines = baselines_summary(every, args.duration, table_variants, robot)
-    (args.out / "summary.md").write_text(summary_markdown(checks, results, check_text, baselines))
+    write_atomically(args.out / "summary.md", summary_markdown(checks, results, check_text, baselines))
     print((args.out / "tables.md").read_text())
     print(f"{sum(c.holds for c in checks)} of {len(checks)} of the thesis' conclusions hold; "
           f"wrote {args.out}/tables.md, tables.csv, summary.md"

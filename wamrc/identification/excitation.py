@@ -74,10 +74,10 @@ import numpy as np
 from scipy.optimize import minimize
 
 from gen.drives import drive_kinds
-from gen.files import MEBIBYTE, UnreadableFile, read_text, shown
+from gen.files import MEBIBYTE, UnreadableFile, read_text, shown, write_atomically
 from gen.robot import MAX_MAGNITUDE, Robot, RobotFileError
 from wamrc.cli import input_error, per_joint, per_joint_numbers, progress_bar
-from wamrc.identification.robot_file import load_robot, write_atomically
+from wamrc.identification.robot_file import load_robot
 from wamrc.trajectories import Reference
 
 DEFAULT_PERIOD = 10.0

@@ -29,6 +29,7 @@ import numpy as np
 
 from gen.base_parameters import BaseParameters, base_parameters
 from gen.drives import drive_kinds, parameter_values
+from gen.files import write_atomically
 from gen.robot import NAME_MAX_LENGTH, NAME_PATTERN, Robot, RobotFileError, load
 from wamrc.cli import input_error
 from wamrc.dynamics.compiled import CompiledDynamics
@@ -38,7 +39,7 @@ from wamrc.identification.consistent import (PRIOR_WEIGHT, ConsistencyError, com
 from wamrc.identification.filtering import DEFAULT_CUTOFF, ORDER, SAVGOL_ORDER, Filtering
 from wamrc.identification.least_squares import WEIGHTINGS, Estimate, ExcitationError, estimate
 from wamrc.identification.log import Log, LogError, read_log
-from wamrc.identification.robot_file import identified_text, load_robot, write_atomically
+from wamrc.identification.robot_file import identified_text, load_robot
 
 COMMAND = "identify"
 THREADS = 2  # of the batched regressor

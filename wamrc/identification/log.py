@@ -36,7 +36,7 @@ from typing import Sequence
 
 import numpy as np
 
-from wamrc.identification.robot_file import write_atomically
+from gen.files import write_atomically
 
 SAMPLING_TOLERANCE = 0.01  # relative deviation of an interval from the mean interval
 COLUMN = re.compile(r"(q|qd|tau)([1-9][0-9]*)\Z")

@@ -19,11 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from gen.drives import parameter_values
+from gen.files import write_atomically
 from gen.robot import Robot
 from wamrc.experiments.figures import label_axes, new_figure, save_figure
 from wamrc.identification.consistent import inconsistent_links
 from wamrc.identification.identify import Identification, Regression
-from wamrc.identification.robot_file import write_atomically
 
 
 def write_report(folder: Path, identification: Identification, validation: Regression | None,

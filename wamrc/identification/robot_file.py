@@ -23,7 +23,6 @@ from typing import Sequence
 import numpy as np
 
 from gen.drives import drive_kinds
-from gen.files import write_atomically  # noqa: F401 (the identification's writers import it from here)
 from gen.robot import PARAMETERS_PER_LINK, Robot, load
 
 FILES_DIR = Path(__file__).with_name("files")

@@ -55,6 +55,7 @@ import numpy as np
 
 from gen.drives import drive_kinds, parameter_values
 from gen.emit import emit
+from gen.files import write_atomically
 from gen.model import build_model
 from gen.robot import Robot, load
 from wamrc.cli import input_error, progress_bar
@@ -68,7 +69,7 @@ from wamrc.identification.filtering import DEFAULT_CUTOFF
 from wamrc.identification.identify import Identification, Model, identified_file_text, identify, regression
 from wamrc.identification.log import read_log
 from wamrc.identification.report import write_report
-from wamrc.identification.robot_file import identified_text, load_robot, write_atomically
+from wamrc.identification.robot_file import identified_text, load_robot
 
 COMMAND = "identification-study"
 TORQUE_NOISE = 0.005
