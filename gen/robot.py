@@ -199,7 +199,12 @@ def load(name_or_path: str | Path, strict: bool = False) -> Robot:
     if not os.path.lexists(path):
         raise RobotFileError(path, "file", f"No such file or directory (give a robot file, or a shipped robot: "
                                            f"{', '.join(shipped_robots())})")
-    raw = _read(path)
+    return parse(_read(path), path, strict)
+
+
+def parse(raw: bytes, path: Path, strict: bool = False) -> Robot:
+    """Validate the bytes `raw` of a robot file as `load` does (`path` names it in messages and
+    becomes Robot.source): a writer checks the file it is about to write with it."""
     try:
         text = raw.decode("utf-8").removeprefix("\ufeff")  # a byte-order mark is allowed
         data = tomllib.loads(text)

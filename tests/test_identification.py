@@ -321,7 +321,7 @@ BAD_LOGS = ["missing column", "unknown column", "duplicate column", "partial qd"
 def assert_refused(status: int, stderr: str, named: Path, field: str, phrase: str, written: list[Path]) -> None:
     lines = stderr.splitlines()
     assert status == 2 and len(lines) == 1, stderr
-    assert lines[0].startswith(f"python -m wamrc identify: {named}: {field}: "), lines[0]
+    assert lines[0].startswith(f"python -m wamrc identify: error: {named}: {field}: "), lines[0]
     assert phrase in lines[0], lines[0]
     assert not any(path.exists() for path in written)
 

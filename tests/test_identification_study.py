@@ -92,7 +92,7 @@ def test_an_out_that_is_a_file_is_one_line_and_exit_2(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_:
         wamrc_main(["identification-study", "--quick", "--out", str(out)])
     assert exit_.value.code == 2
-    assert capsys.readouterr().err == f"python -m wamrc identification-study: {out}: --out: exists and is not a folder\n"
+    assert capsys.readouterr().err == f"python -m wamrc identification-study: error: {out}: --out: exists and is not a folder\n"
     assert out.read_text() == "not a folder" and sorted(tmp_path.iterdir()) == [out]
 
 

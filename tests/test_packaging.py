@@ -104,7 +104,7 @@ def test_a_cache_that_cannot_be_created_is_a_one_line_error(tmp_path, monkeypatc
         wamrc_main(["case2", "--duration", "0.01", "--generated", str(COMMITTED / "wam7_params"), "--out", str(out)])
     stderr = capsys.readouterr().err
     assert stop.value.code == 2
-    assert stderr == f"python -m wamrc case2: {blocker / 'cache' / 'compiled'}: cannot create the cache directory " \
+    assert stderr == f"python -m wamrc case2: error: {blocker / 'cache' / 'compiled'}: cannot create the cache directory " \
                      f"(Not a directory); set {CACHE_VARIABLE} to a writable folder\n"
     assert not out.exists() and blocker.read_text() == "not a folder\n"
 
@@ -251,5 +251,5 @@ def test_a_wrong_generated_folder_is_a_one_line_error(make, message, tmp_path, c
         wamrc_main(["case2", "--duration", "0.01", "--generated", str(folder), "--out", str(out)])
     stderr = capsys.readouterr().err
     assert stop.value.code == 2
-    assert stderr.startswith(f"python -m wamrc case2: --generated: {expected}") and stderr.count("\n") == 1
+    assert stderr.startswith(f"python -m wamrc case2: error: --generated: {expected}") and stderr.count("\n") == 1
     assert not out.exists() and not cache.exists()

@@ -2,7 +2,8 @@
 
 Each command lives in its own module, which provides `configure(parser)` and `main(args)`;
 modules are imported only when their command runs, so `design` does not load MuJoCo. A cache
-directory that cannot be written (gen.cache) ends any command with one line and status 2.
+directory that cannot be written (gen.cache) or a bad option ends any command with one line and
+status 2.
 """
 
 from __future__ import annotations
@@ -10,8 +11,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from typing import NoReturn
 
 from gen.cache import CacheError
+from gen.files import one_line
 from wamrc.cli import input_error
 
 COMMANDS = {
@@ -31,16 +34,23 @@ COMMANDS = {
 }
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with its errors on one line (`PROG: error: MESSAGE (PROG -h: usage)`), exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f"{self.prog}: error: {one_line(message)} ({self.prog} -h: usage)", file=sys.stderr)
+        sys.exit(2)
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m wamrc", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="python -m wamrc", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
     for name, (module_name, help_text) in COMMANDS.items():
         sub = commands.add_parser(name, help=help_text, add_help=False)  # the module parses -h
         sub.set_defaults(module_name=module_name)
     arguments, rest = parser.parse_known_args(argv)
     module = importlib.import_module(arguments.module_name)
-    sub_parser = argparse.ArgumentParser(prog=f"python -m wamrc {arguments.command}",
-                                         description=COMMANDS[arguments.command][1])
+    sub_parser = OneLineParser(prog=f"python -m wamrc {arguments.command}", description=COMMANDS[arguments.command][1])
     module.configure(sub_parser)
     try:
         return int(module.main(sub_parser.parse_args(rest)) or 0)

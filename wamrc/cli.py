@@ -39,6 +39,20 @@ def comma_separated(count: int, names: str) -> Callable[[str], tuple[float, ...]
     return parse
 
 
+def number(positive: bool = False, minimum: float | None = None) -> Callable[[str], float]:
+    """An argparse type: one finite number, > 0 (`positive`) or >= `minimum` if given."""
+    kind = "a positive number" if positive else f"a number >= {minimum:g}" if minimum is not None else "a number"
+
+    def parse(text: str) -> float:
+        values = _numbers(text)
+        if len(values) != 1 or not math.isfinite(values[0]) or (positive and not values[0] > 0.0) \
+                or (minimum is not None and not values[0] >= minimum):
+            raise argparse.ArgumentTypeError(f"expected {kind} (finite), got {text!r}")
+        return values[0]
+
+    return parse
+
+
 def per_joint_numbers(positive: bool) -> Callable[[str], tuple[float, ...]]:
     """An argparse type: one finite number or one per joint, separated by commas, each > 0
     (`positive`) or >= 0."""

@@ -41,8 +41,9 @@ from pathlib import Path
 import numpy as np
 
 from gen.drives import drive_kinds
+from gen.files import MEBIBYTE, UnreadableFile, read_bytes
 from gen.robot import Robot, RobotFileError, load
-from wamrc.cli import input_error, per_joint, per_joint_numbers
+from wamrc.cli import check_output_file, input_error, number, per_joint, per_joint_numbers, warn
 from wamrc.control.linearization import DESCRIPTIONS
 from wamrc.experiments.imperfections import STREAMS, Imperfections
 from wamrc.experiments.runner import Rollout, resolve, simulate
@@ -55,6 +56,8 @@ from wamrc.plant.simulator import PlantError
 
 DEFAULT_PERIODS = 6
 DEFAULT_ENCODER_COUNTS = 4096
+MAX_PERIODS = 10_000
+MAX_DIGESTED_BYTES = 16 * MEBIBYTE
 DEFAULT_GAINS = (2500.0, 100.0)
 """KP [1/s^2], KD [1/s] of the collection's computed torque (module docstring)."""
 
@@ -118,7 +121,11 @@ def collect(robot: Robot, spec: ExperimentSpec, torque_noise: np.ndarray, proven
 
 
 def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    """The SHA-256 of a file the collection read (a regular file: gen.files)."""
+    try:
+        return hashlib.sha256(read_bytes(path, MAX_DIGESTED_BYTES)).hexdigest()
+    except UnreadableFile as error:
+        raise ExperimentError(path, "file", error.reason) from None
 
 
 def provenance(robot: Robot, excitation: Path, spec: ExperimentSpec, torque_noise: np.ndarray) -> list[str]:
@@ -145,6 +152,16 @@ def provenance(robot: Robot, excitation: Path, spec: ExperimentSpec, torque_nois
     ]
 
 
+def limit_warnings(rollout: Rollout) -> list[str]:
+    """One line per joint that reached its position limit during the collection: MuJoCo's limit
+    then pushed the arm, the logged (applied) torque lacks that push, and an identification on
+    the log is biased (trim the samples, or lower the excitation's amplitude or --position-margin)."""
+    return [f"joint {j + 1} at its position limit for {count} samples ({count * rollout.sample_time:.3g} s): the "
+            "logged torque lacks the limit's, so an identification on this log is biased (a smaller excitation, "
+            "or a larger --position-margin of excite)"
+            for j, count in enumerate(rollout.info["limits"]["position"]) if count]
+
+
 def _count(text: str) -> int | None:
     if text == "off":
         return None
@@ -168,16 +185,18 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="encoder counts per motor revolution, or off (default %(default)s)")
     parser.add_argument("--torque-noise", type=per_joint_numbers(positive=False), default=(0.0,), metavar="STD",
                         help="std of the torque noise [N m], one or one per joint (default 0)")
-    parser.add_argument("--position-noise", type=float, default=0.0, metavar="STD",
+    parser.add_argument("--position-noise", type=number(minimum=0.0), default=0.0, metavar="STD",
                         help="std of the position noise [rad] (default 0)")
-    parser.add_argument("--velocity-cutoff", type=float, default=None, metavar="HZ",
+    parser.add_argument("--velocity-cutoff", type=number(positive=True), default=None, metavar="HZ",
                         help="the controller's qd: low-passed difference of the measured q (default: the true qd)")
     parser.add_argument("--description", choices=tuple(DESCRIPTIONS), default="D0",
                         help="the controller's nominal model (default %(default)s)")
     parser.add_argument("--controller-model", type=Path, default=None, metavar="FILE.toml",
                         help="robot file of the controller's model (default: the robot's own)")
-    parser.add_argument("--kp", type=float, default=DEFAULT_GAINS[0], help="CT KP [1/s^2] (default %(default)g)")
-    parser.add_argument("--kd", type=float, default=DEFAULT_GAINS[1], help="CT KD [1/s] (default %(default)g)")
+    parser.add_argument("--kp", type=number(positive=True), default=DEFAULT_GAINS[0],
+                        help="CT KP [1/s^2] (default %(default)g)")
+    parser.add_argument("--kd", type=number(positive=True), default=DEFAULT_GAINS[1],
+                        help="CT KD [1/s] (default %(default)g)")
     parser.add_argument("--controller-drives", action=argparse.BooleanOptionalAction, default=None,
                         help="the controller compensates its model file's rotor inertia and friction (default: on "
                              "if that file gives them)")
@@ -190,13 +209,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    check_output_file("collect", args.out)
     try:
         robot = load_robot(args.robot)
     except RobotFileError as error:
         raise input_error("collect", str(error)) from None
     noise = per_joint("collect", "--torque-noise", args.torque_noise, robot.ndof)
-    if args.periods < 1:
-        raise input_error("collect", f"--periods: must be at least 1, got {args.periods}")
+    if not 1 <= args.periods <= MAX_PERIODS:
+        raise input_error("collect", f"--periods: must be from 1 to {MAX_PERIODS}, got {args.periods}")
+    if not 0 <= args.seed < 2 ** 64:
+        raise input_error("collect", f"--seed: must be an integer from 0 to 2^64 - 1, got {args.seed}")
     try:
         spec = experiment(robot, args.excitation, args.periods, args.encoder_counts, args.description, args.seed,
                           args.controller_model, args.rotor_inertia, args.friction, args.velocity_cutoff,
@@ -204,7 +226,12 @@ def main(args: argparse.Namespace) -> int:
         collection = collect(robot, spec, noise, provenance(robot, args.excitation, spec, noise))
     except (ExcitationError, ExperimentError, DivergedError, PlantError) as error:
         raise input_error("collect", str(error)) from None
-    collection.write(args.out, args.velocities)
+    for warning in limit_warnings(collection.rollout):
+        warn("collect", f"{args.out}: {warning}")
+    try:
+        collection.write(args.out, args.velocities)
+    except OSError as error:
+        raise input_error("collect", f"{args.out}: --out: {error.strerror or error}") from None
     rollout = collection.rollout
     print(f"{rollout.q.shape[0]} samples ({spec.duration:g} s) in {rollout.wall_time:.1f} s; tracking error max "
           f"{np.abs(rollout.error).max():.3g} rad; wrote {args.out}")

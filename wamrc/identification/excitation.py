@@ -76,7 +76,7 @@ from scipy.optimize import minimize
 from gen.drives import drive_kinds
 from gen.files import MEBIBYTE, UnreadableFile, read_text, shown, write_atomically
 from gen.robot import MAX_MAGNITUDE, Robot, RobotFileError
-from wamrc.cli import input_error, per_joint, per_joint_numbers, progress_bar
+from wamrc.cli import check_output_file, input_error, per_joint, per_joint_numbers, progress_bar
 from wamrc.identification.robot_file import load_robot
 from wamrc.trajectories import Reference
 
@@ -100,6 +100,11 @@ MAX_FILE_BYTES = MEBIBYTE
 """An excitation file is at most 1 MiB (the WAM's, 5 harmonics, is 3 KiB)."""
 MAX_HARMONICS = 1000
 MAX_JOINTS = 256
+MAX_PERIOD = 3600.0
+"""s: an excitation's period (the optimiser's samples grow with the harmonics, not the period)."""
+MAX_CONSTRAINT_ENTRIES = 20_000_000
+"""The optimiser's dense constraint matrix, 3 G N x N (1 + 2H) (G = POINTS_PER_CYCLE H): the WAM
+at H = 5 has 0.16e6 entries, at H = 50 15e6."""
 FIELDS = {"robot", "period", "harmonics", "seed", "base_parameters", "drives", "samples", "condition_number",
           "start_condition_number", "position_margin", "velocity_bound", "acceleration_bound", "joint"}
 
@@ -489,10 +494,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    check_output_file("excite", args.out)
+    if not args.period <= MAX_PERIOD:
+        raise input_error("excite", f"--period: at most {MAX_PERIOD:g} s, got {args.period:g}")
+    if not 0 <= args.seed < 2 ** 64:
+        raise input_error("excite", f"--seed: must be an integer from 0 to 2^64 - 1, got {args.seed}")
     try:
         robot = load_robot(args.robot)
     except RobotFileError as error:
         raise input_error("excite", str(error)) from None
+    entries = 3 * POINTS_PER_CYCLE * args.harmonics * robot.ndof ** 2 * (1 + 2 * args.harmonics)
+    if entries > MAX_CONSTRAINT_ENTRIES:
+        raise input_error("excite", f"--harmonics: {args.harmonics} harmonics of {robot.ndof} joints make a constraint "
+                                    f"matrix of {entries:.3g} entries, more than {MAX_CONSTRAINT_ENTRIES:.0e} (~160 MB)")
     bounds = {name: None if getattr(args, name) is None else per_joint("excite", flag, getattr(args, name), robot.ndof)
               for name, flag in (("velocity_bound", "--velocity-bound"), ("acceleration_bound", "--acceleration-bound"))}
     if not (math.isfinite(args.position_margin) and args.position_margin >= 0.0):

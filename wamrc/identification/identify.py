@@ -29,9 +29,9 @@ import numpy as np
 
 from gen.base_parameters import BaseParameters, base_parameters
 from gen.drives import drive_kinds, parameter_values
-from gen.files import write_atomically
-from gen.robot import NAME_MAX_LENGTH, NAME_PATTERN, Robot, RobotFileError, load
-from wamrc.cli import input_error
+from gen.files import UnreadableFile, check_utf8_path, shown, write_atomically
+from gen.robot import NAME_MAX_LENGTH, NAME_PATTERN, NAME_RULE, Robot, RobotFileError
+from wamrc.cli import input_error, warn
 from wamrc.dynamics.compiled import CompiledDynamics
 from wamrc.dynamics.generated import GeneratedCodeError, find_generated
 from wamrc.identification.consistent import (PRIOR_WEIGHT, ConsistencyError, completed_standard,
@@ -40,6 +40,8 @@ from wamrc.identification.filtering import DEFAULT_CUTOFF, ORDER, SAVGOL_ORDER, 
 from wamrc.identification.least_squares import WEIGHTINGS, Estimate, ExcitationError, estimate
 from wamrc.identification.log import Log, LogError, read_log
 from wamrc.identification.robot_file import identified_text, load_robot
+from wamrc.identification import sanity
+from wamrc.identification.sanity import FIT_LIMIT
 
 COMMAND = "identify"
 THREADS = 2  # of the batched regressor
@@ -223,19 +225,22 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="a held-out log: the report's torque prediction (torque_heldout.png)")
     parser.add_argument("--truth", default=None, metavar="FILE",
                         help="the true robot file of simulated data: the report's parameter errors")
+    parser.add_argument("--max-residual", type=float, default=FIT_LIMIT, metavar="FRACTION",
+                        help="refuse a fit whose identified file leaves more than this share of a joint's RMS torque "
+                             "unexplained (default %(default)s; wamrc.identification.sanity)")
 
 
 def main(args: argparse.Namespace) -> int:
     try:
         identification, extras = _run(args)
+        text, identified = _verdict(args, identification, extras["name"])
     except (IdentificationError, RobotFileError, LogError, GeneratedCodeError) as error:
         raise input_error(COMMAND, str(error)) from None
-    text = identified_file_text(identification, extras["name"])
     try:
         write_atomically(args.out, text)
     except OSError as error:
         raise input_error(COMMAND, f"{args.out}: --out: {error.strerror or error}") from None
-    for warning in load(args.out).warnings:
+    for warning in identified.warnings:
         print(f"warning: {warning}")
     print(f"wrote {args.out} ({identification.model.base.count} base parameters; least squares "
           f"{identification.seconds['least_squares']:.2f} s, consistent estimate {identification.seconds['consistent']:.2f} s)")
@@ -250,15 +255,39 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+def _verdict(args: argparse.Namespace, identification: Identification, name: str) -> tuple[str, Robot]:
+    """The identified file's text and the Robot the generator reads from it, after the checks of
+    wamrc.identification.sanity: its torque warnings printed, a fit it cannot honestly give or a
+    file the generator refuses an IdentificationError."""
+    for warning in sanity.torque_warnings(identification):
+        warn(COMMAND, warning)
+    problem = sanity.fit_problem(identification, args.max_residual)
+    if problem:
+        raise IdentificationError(problem)
+    text = identified_file_text(sanity.without_rounding_negatives(identification), name)
+    identified, problem = sanity.generator_problem(text, args.out)
+    if problem:
+        raise IdentificationError(problem)
+    return text, identified
+
+
 def _run(args: argparse.Namespace) -> tuple[Identification, dict]:
     """Every check and computation before anything is written."""
     robot = load_robot(args.robot)
-    name = args.name if args.name is not None else robot.name[:NAME_MAX_LENGTH - 3] + "_id"
+    name = args.name if args.name is not None else robot.name[:NAME_MAX_LENGTH - 3].rstrip("_") + "_id"
     if not NAME_PATTERN.match(name) or len(name) > NAME_MAX_LENGTH:
-        raise IdentificationError(f"--name: {name!r} is not a robot name ([a-z][a-z0-9_]*, at most "
+        raise IdentificationError(f"--name: {shown(name)} is not a robot name ({NAME_RULE}, at most "
                                   f"{NAME_MAX_LENGTH} characters)")
     if not args.prior_weight >= 0.0 or not np.isfinite(args.prior_weight):
         raise IdentificationError(f"--prior-weight: must be a finite number >= 0, got {args.prior_weight}")
+    if not 0.0 < args.max_residual < np.inf:
+        raise IdentificationError(f"--max-residual: must be a positive fraction, got {args.max_residual}")
+    for flag, path in (("--out", args.out), ("--data", args.data), ("--report", args.report),
+                       ("--validate", args.validate)):
+        try:
+            check_utf8_path(path or "")
+        except UnreadableFile as error:
+            raise IdentificationError(f"{path}: {flag}: {error.reason}") from None
     if not args.out.parent.is_dir():
         raise IdentificationError(f"{args.out}: --out: the folder {args.out.parent} does not exist")
     if args.out.is_dir():
@@ -267,6 +296,11 @@ def _run(args: argparse.Namespace) -> tuple[Identification, dict]:
         raise IdentificationError(f"{args.report}: --report: exists and is not a folder")
     log = read_log(args.data)
     _check_joints(robot, log)
+    problem = sanity.zero_torque(log)
+    if problem:
+        raise IdentificationError(problem)
+    for warning in sanity.position_warnings(robot, log):
+        warn(COMMAND, warning)
     validation_log = read_log(args.validate) if args.validate is not None else None
     if validation_log is not None:
         _check_joints(robot, validation_log)

@@ -21,7 +21,8 @@ identify` through `read_log`; the one writer and the one reader):
   same double).
 
 A file that breaks a rule raises LogError, one line `FILE: FIELD: REASON` naming the column or
-the line.
+the line. The file must be a regular file of at most MAX_FILE_BYTES with a UTF-8 path (gen.files:
+a FIFO, a device or a directory is refused without blocking) naming at most MAX_JOINTS joints.
 """
 
 from __future__ import annotations
@@ -36,9 +37,12 @@ from typing import Sequence
 
 import numpy as np
 
-from gen.files import write_atomically
+from gen.files import MEBIBYTE, UnreadableFile, read_bytes, shown, write_atomically
 
 SAMPLING_TOLERANCE = 0.01  # relative deviation of an interval from the mean interval
+MAX_FILE_BYTES = 256 * MEBIBYTE
+"""A log is at most 256 MiB (60 s of the WAM at 1 kHz is 30 MiB)."""
+MAX_JOINTS = 256
 COLUMN = re.compile(r"(q|qd|tau)([1-9][0-9]*)\Z")
 
 
@@ -81,10 +85,10 @@ def read_log(path: str | Path) -> Log:
     """Read and validate the log at `path` (module docstring); raise LogError."""
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        raw = read_bytes(path, MAX_FILE_BYTES)
         text = raw.decode("utf-8")
-    except OSError as error:
-        raise LogError(path, "file", error.strerror or str(error)) from None
+    except UnreadableFile as error:
+        raise LogError(path, "file", error.reason) from None
     except UnicodeDecodeError as error:
         raise LogError(path, "file", f"not UTF-8 text ({error})") from None
     lines = [(number, line) for number, line in enumerate(text.splitlines(), 1)
@@ -98,7 +102,8 @@ def read_log(path: str | Path) -> Log:
     columns = {name: values[:, k] for k, name in enumerate(names)}
     n = len(order["q"])
     t = columns["t"]
-    _check_time(path, t, [number for number, _ in lines[1:]])
+    with np.errstate(all="ignore"):  # times near the float range: named by _check_time, not warned about
+        _check_time(path, t, [number for number, _ in lines[1:]])
     stacked = {kind: np.column_stack([columns[f"{kind}{j + 1}"] for j in range(n)]) if order[kind] else None
                for kind in ("q", "qd", "tau")}
     return Log(path, hashlib.sha256(raw).hexdigest(), t, stacked["q"], stacked["tau"], stacked["qd"])
@@ -106,17 +111,20 @@ def read_log(path: str | Path) -> Log:
 
 def _columns(path: Path, names: list[str]) -> dict[str, list[int]]:
     """The joint numbers of each kind of column, checked: t once, q1..qN and tau1..tauN, qd1..qdN
-    or no qd, nothing else."""
+    or no qd, nothing else; N at most MAX_JOINTS (a header naming q999999999 is refused, not
+    allocated)."""
     seen: set[str] = set()
     joints: dict[str, list[int]] = {"q": [], "qd": [], "tau": []}
     for name in names:
         if name in seen:
-            raise LogError(path, "header", f"column {name!r} appears twice")
+            raise LogError(path, "header", f"column {shown(name)} appears twice")
         seen.add(name)
         match = COLUMN.match(name)
         if name != "t" and not match:
-            raise LogError(path, "header", f"unknown column {name!r} (expected t, q1..qN, tau1..tauN, qd1..qdN)")
+            raise LogError(path, "header", f"unknown column {shown(name)} (expected t, q1..qN, tau1..tauN, qd1..qdN)")
         if match:
+            if len(match.group(2)) > 3 or int(match.group(2)) > MAX_JOINTS:
+                raise LogError(path, "header", f"column {shown(name)}: at most {MAX_JOINTS} joints")
             joints[match.group(1)].append(int(match.group(2)))
     if "t" not in seen:
         raise LogError(path, "header", "missing column 't'")
@@ -146,7 +154,7 @@ def _numbers(path: Path, lines: list[tuple[int, str]], width: int) -> np.ndarray
                 try:
                     float(cell)
                 except ValueError:
-                    raise LogError(path, f"line {number}", f"{cell.strip()!r} is not a number") from None
+                    raise LogError(path, f"line {number}", f"{shown(cell.strip())} is not a number") from None
         raise LogError(path, "file", "the data rows cannot be read as numbers")
     bad = np.argwhere(~np.isfinite(values))
     if bad.size:

@@ -58,7 +58,7 @@ from gen.emit import emit
 from gen.files import write_atomically
 from gen.model import build_model
 from gen.robot import Robot, load
-from wamrc.cli import input_error, progress_bar
+from wamrc.cli import check_output_folder, input_error, progress_bar
 from wamrc.control.linearization import DESCRIPTIONS, perturbed_robot
 from wamrc.experiments.runner import Rollout, resolve, simulate
 from wamrc.experiments.schema import load_experiment
@@ -70,6 +70,7 @@ from wamrc.identification.identify import Identification, Model, identified_file
 from wamrc.identification.log import read_log
 from wamrc.identification.report import write_report
 from wamrc.identification.robot_file import identified_text, load_robot
+from wamrc.identification.sanity import generator_problem, without_rounding_negatives
 
 COMMAND = "identification-study"
 TORQUE_NOISE = 0.005
@@ -159,7 +160,11 @@ def _identify(nominal: Path, data: Path, out: Path) -> Identification:
     robot = load(nominal)
     identification = identify(Model.of(robot), read_log(data), DEFAULT_CUTOFF)
     name = robot.name.removesuffix(f"_{STARTING_DESCRIPTION.lower()}") + "_id"
-    write_atomically(out, identified_file_text(identification, name))
+    text = identified_file_text(without_rounding_negatives(identification), name)
+    _, problem = generator_problem(text, out)
+    if problem:
+        raise RuntimeError(problem)  # the study's own data: a bug, not a user's input
+    write_atomically(out, text)
     return identification
 
 
@@ -369,8 +374,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.out.exists() and not args.out.is_dir():
-        raise input_error(COMMAND, f"{args.out}: --out: exists and is not a folder")
+    check_output_folder(COMMAND, args.out)
     try:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as error:
