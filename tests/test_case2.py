@@ -159,30 +159,30 @@ def test_bad_experiment_is_a_clear_error():
 
 def _command_error(argv, capsys) -> str:
     """Run `python -m wamrc ARGV` in-process; it must fail with status 2 and no traceback.
-    Returns the last line it wrote to stderr (argparse writes the usage above it)."""
+    Returns the one line it wrote to stderr."""
     from wamrc.__main__ import main
 
     with pytest.raises(SystemExit) as stop:
         main(argv)
     stderr = capsys.readouterr().err
     assert stop.value.code == 2
-    assert "Traceback" not in stderr
-    return stderr.strip().splitlines()[-1]
+    assert "Traceback" not in stderr and stderr.count("\n") == 1, stderr
+    return stderr.strip()
 
 
 @pytest.mark.parametrize("argv, message", [
     (["case2", "--friction", "abc"], "case2: error: argument --friction: expected d0,d1"),
     (["case2", "--friction", "nan,0"], "case2: error: argument --friction: expected d0,d1"),
-    (["case2", "--friction=-1,0"], "case2: friction: need two finite non-negative coefficients"),
-    (["case2", "--duration", "-1"], "case2: duration: must be at least one controller sample"),
-    (["case2", "--duration", "0.0001"], "case2: duration: must be at least one controller sample"),
-    (["case2", "--generated", "/nonexistent"], "case2: --generated: /nonexistent/manifest.json: missing"),
-    (["tables", "--duration", "nan"], "tables: --duration must exceed 17 s"),
-    (["tables", "--jobs", "0"], "tables: --jobs must be at least 1"),
-    (["tables", "--generated", "/nonexistent"], "tables: --generated: /nonexistent/manifest.json: missing"),
-    (["render", "--duration", "-1"], "render: duration: must be at least one controller sample"),
+    (["case2", "--friction=-1,0"], "case2: error: friction: need two finite non-negative coefficients"),
+    (["case2", "--duration", "-1"], "case2: error: duration: must be at least one controller sample"),
+    (["case2", "--duration", "0.0001"], "case2: error: duration: must be at least one controller sample"),
+    (["case2", "--generated", "/nonexistent"], "case2: error: --generated: /nonexistent/manifest.json: missing"),
+    (["tables", "--duration", "nan"], "tables: error: --duration must exceed 17 s"),
+    (["tables", "--jobs", "0"], "tables: error: --jobs must be from 1 to 1024"),
+    (["tables", "--generated", "/nonexistent"], "tables: error: --generated: /nonexistent/manifest.json: missing"),
+    (["render", "--duration", "-1"], "render: error: duration: must be at least one controller sample"),
     (["render", "--camera", "1,2"], "render: error: argument --camera: expected azimuth,elevation,distance"),
-    (["render", "--fps", "0"], "render: --fps must be positive"),
+    (["render", "--fps", "0"], "render: error: --fps must be positive"),
 ])
 def test_bad_command_line_is_a_one_line_error(argv, message, capsys):
     assert _command_error(argv, capsys).startswith(f"python -m wamrc {message}")

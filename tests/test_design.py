@@ -280,7 +280,7 @@ def test_cli_reports_design_errors(capsys):
     (["--wc", "-1"], "wc: -1.0 must be a finite number > 0"),
     (["--period", "0"], "period: 0.0 must be a finite number > 0"),
     (["--input-weight", "0"], "input_weight: 0.0 must be a finite number > 0"),
-    (["--latency", "-1"], "latency: -1 must be a whole number of samples >= 0"),
+    (["--latency", "-1"], "latency: -1 must be a whole number of samples from 0 to 1000"),
     (["--velocity", "filtered"], "velocity_cutoff: velocity 'filtered' needs the low-pass cut-off [Hz]"),
     (["--gain-margin", "0.5", "--method", "as-built"], "gain_margin: 0.5 must be a finite number >= 1"),
 ])

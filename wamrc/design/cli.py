@@ -105,6 +105,11 @@ def _sample_times(text: str) -> tuple[float, ...]:
 
 
 def main(args: argparse.Namespace) -> int:
+    with np.errstate(all="ignore"):  # a check that overflows fails with its own one-line reason
+        return _main(args)
+
+
+def _main(args: argparse.Namespace) -> int:
     try:
         loop = LoopSpec.from_period(period=args.period, wc=args.wc, sample_time=args.sample_time)
         built = tuple(Implementation(latency=args.latency, velocity=args.velocity,

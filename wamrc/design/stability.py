@@ -56,6 +56,12 @@ from wamrc.control.gains import RepetitiveGains
 from wamrc.control.repetitive import corrected_delay
 
 
+MAX_DELAY_SAMPLES = 20_000
+"""D = round(L / Ts) at most this (20 s at 1 kHz): the sampled check finds D + 3 roots at O(D^2) a sweep."""
+MAX_LATENCY = 1000
+"""Samples of latency of a loop as built."""
+
+
 class StabilityCheckError(ValueError):
     """A stability check got an input it cannot use (names the input and the reason)."""
 
@@ -76,6 +82,9 @@ class LoopSpec:
         _require_positive("wc", self.wc)
         _require_positive("delay", self.delay)
         _require_positive("sample_time", self.sample_time)
+        if not self.delay / self.sample_time <= MAX_DELAY_SAMPLES:
+            raise StabilityCheckError(f"delay: L / Ts = {self.delay / self.sample_time:.4g} samples, more than the "
+                                      f"{MAX_DELAY_SAMPLES} the sampled check handles")
         if self.delay_samples < 1:
             raise StabilityCheckError(
                 f"delay: L = {self.delay} s is shorter than half a sample (Ts = {self.sample_time} s)")
@@ -127,8 +136,9 @@ class Implementation:
     sample_time: float | None = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.latency, bool) or not isinstance(self.latency, int) or self.latency < 0:
-            raise StabilityCheckError(f"latency: {self.latency!r} must be a whole number of samples >= 0")
+        if isinstance(self.latency, bool) or not isinstance(self.latency, int) or not 0 <= self.latency <= MAX_LATENCY:
+            raise StabilityCheckError(f"latency: {self.latency!r} must be a whole number of samples from 0 to "
+                                      f"{MAX_LATENCY}")
         if self.velocity not in VELOCITY_ESTIMATORS:
             raise StabilityCheckError(
                 f"velocity: {self.velocity!r} is not one of {list(VELOCITY_ESTIMATORS)}")

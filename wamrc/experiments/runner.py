@@ -238,8 +238,11 @@ def resolve(spec: ExperimentSpec, robot: Robot | None = None) -> Resolved:
         design_spec(spec, delay)  # the design's own checks, before anything is computed
     nticks = int(round(spec.duration / spec.sample_time))
     t = np.arange(nticks) * spec.sample_time
-    with np.errstate(all="ignore"):  # a reference that overflows is named by _check_reference
-        reference = Reference(*(np.ascontiguousarray(x, dtype=float) for x in trajectory(t)))
+    try:
+        with np.errstate(all="ignore"):  # a reference that overflows is named by _check_reference
+            reference = Reference(*(np.ascontiguousarray(x, dtype=float) for x in trajectory(t)))
+    except OverflowError as error:  # Python's float arithmetic (omega ** 2 of a tiny period)
+        raise spec.error("reference", f"its values overflow ({error})") from None
     if reference.position.shape != (nticks, n):
         raise spec.error("reference", f"gives {reference.position.shape[-1]} joints, {robot.name} has {n}")
     _check_reference(spec, robot, t, reference)

@@ -89,6 +89,7 @@ import numpy as np
 from gen.files import MEBIBYTE, UnreadableFile, one_line, read_text, shown
 from gen.robot import INERTIA_TOLERANCE, MAX_MAGNITUDE, principal_moments
 from wamrc.control.repetitive import SAMPLE_TIME, THESIS_CUTOFF
+from wamrc.design.stability import MAX_LATENCY
 from wamrc.experiments.imperfections import Imperfections, Payload
 from wamrc.plant.mjcf import INTEGRATORS
 from wamrc.trajectories import POL5_DURATION, PeriodicReference
@@ -107,8 +108,9 @@ MAX_FILE_BYTES = MEBIBYTE
 """An experiment or sweep file is at most 1 MiB (the shipped ones are below 1 KiB)."""
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.,=+-]*\Z")
 MAX_NAME_LENGTH = 64
-MAX_ACTUATOR_DELAY = 1000
-"""Samples (1 s at 1 kHz): the delay is a C int and a buffer of that many torques."""
+MAX_ACTUATOR_DELAY = MAX_LATENCY
+"""Samples (1 s at 1 kHz): the delay is a C int, a buffer of that many torques, and the latency
+of the loop's certificate (wamrc.design.stability)."""
 MAX_HARMONIC = 10_000
 """The largest harmonic number k of a [[reference.joint]] (10 kHz at a 1 s period)."""
 
