@@ -408,22 +408,30 @@ def identify_command(log: Path, out: Path, *extra: str) -> tuple[int, str, str]:
 
 
 @pytest.mark.parametrize("case, phrase", [
-    ("flipped", "tau3: the torque does not fit"), ("zero", "tau6: zero in every sample: nothing to fit"),
-    ("degrees", "the torque does not fit the model of wam7_friction.toml"),
+    ("flipped", "tau3: the torque does not fit a physical model: the identified file leaves 1"),
+    ("zero", "tau6: zero in every sample: nothing to fit"),
 ])
 def test_identify_refuses_what_it_cannot_honestly_fit(case, phrase, logs, tmp_path):
-    """A sign-flipped column is not "not excited": the identified file would explain none of that
-    joint's torque (with a warning naming the sign); a zero column is refused before the fit; q in
-    degrees warns per joint and does not fit. Exit 2, nothing written."""
+    """A sign-flipped column is not "not excited": only physically impossible parameters fit it (the
+    identified file explains none of that joint's torque, least squares 64 %), with a warning
+    naming the sign; a zero column is refused before the fit. Exit 2, nothing written."""
     status, _, stderr = identify_command(logs[case], tmp_path / "id.toml")
     errors = [line for line in stderr.splitlines() if ": error: " in line]
     assert status == 2 and len(errors) == 1 and phrase in errors[0] and "excite" not in errors[0], stderr
     assert all(": warning: " in line for line in stderr.splitlines() if line not in errors)
     if case == "flipped":
         assert "tau3: correlation -1.00 with the robot file's torque on this motion (a sign-flipped column?)" in stderr
-    if case == "degrees":
-        assert "q1: spans [" in stderr and "(degrees, or another zero?)" in stderr
     assert tree(tmp_path) == set()
+
+
+def test_identify_warns_of_q_in_degrees(logs, tmp_path):
+    """q in degrees: one warning per joint outside its limits, one per joint whose torque least
+    squares cannot fit; the file is written (the fit is honest, if poor)."""
+    status, _, stderr = identify_command(logs["degrees"], tmp_path / "id.toml")
+    lines = stderr.splitlines()
+    assert status == 0 and all(": warning: " in line for line in lines), stderr
+    assert sum("(degrees, or another zero?)" in line for line in lines) == 7
+    assert "least squares leaves" in stderr and (tmp_path / "id.toml").is_file()
 
 
 def test_identify_warns_of_torque_in_another_unit_and_fits(logs, tmp_path):
@@ -436,7 +444,8 @@ def test_identify_warns_of_torque_in_another_unit_and_fits(logs, tmp_path):
 
 def test_identify_never_writes_a_file_the_generator_refuses(logs, tmp_path, monkeypatch):
     """A rotor inertia the SDP left at -1e-12 of the largest (its solver's tolerance) is written as
-    0; one at -0.1 (the generator would refuse it) is an error, nothing written."""
+    0; one at -0.1 (the generator would refuse it; the fit check, which would refuse it first,
+    relaxed) is an error, nothing written."""
     import wamrc.identification.identify as identify
 
     original = identify.consistent_estimate
@@ -449,10 +458,10 @@ def test_identify_never_writes_a_file_the_generator_refuses(logs, tmp_path, monk
         return estimate
 
     monkeypatch.setattr(identify, "consistent_estimate", with_rotor_inertia(-1e-12))
-    status, _, stderr = identify_command(logs["good"], tmp_path / "id.toml", "--max-residual", "10")
+    status, _, stderr = identify_command(logs["good"], tmp_path / "id.toml")
     assert status == 0 and load(tmp_path / "id.toml").links[6].rotor_inertia == 0.0
     monkeypatch.setattr(identify, "consistent_estimate", with_rotor_inertia(-0.1))
-    status, _, stderr = identify_command(logs["good"], tmp_path / "never.toml", "--max-residual", "10")
+    status, _, stderr = identify_command(logs["good"], tmp_path / "never.toml", "--max-residual", "100")
     assert status == 2 and stderr.count("\n") == 1, stderr
     assert "never.toml: link[7].rotor_inertia: the identified parameters are not a valid robot file (must not be " \
            "negative" in stderr and not (tmp_path / "never.toml").exists()

@@ -227,7 +227,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="the true robot file of simulated data: the report's parameter errors")
     parser.add_argument("--max-residual", type=float, default=FIT_LIMIT, metavar="FRACTION",
                         help="refuse a fit whose identified file leaves more than this share of a joint's RMS torque "
-                             "unexplained (default %(default)s; wamrc.identification.sanity)")
+                             "unexplained, and clearly more than least squares (default %(default)s: worse than no "
+                             "torque at all; wamrc.identification.sanity)")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -259,7 +260,7 @@ def _verdict(args: argparse.Namespace, identification: Identification, name: str
     """The identified file's text and the Robot the generator reads from it, after the checks of
     wamrc.identification.sanity: its torque warnings printed, a fit it cannot honestly give or a
     file the generator refuses an IdentificationError."""
-    for warning in sanity.torque_warnings(identification):
+    for warning in sanity.torque_warnings(identification) + sanity.fit_warnings(identification):
         warn(COMMAND, warning)
     problem = sanity.fit_problem(identification, args.max_residual)
     if problem:

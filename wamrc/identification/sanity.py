@@ -14,13 +14,15 @@ logged motion, tau_0 = Yb(q, qd, qdd) beta_0 (its parameters, filtered like the 
 - the measured torque's RMS more than SCALE_FACTOR times or less than 1 / SCALE_FACTOR times
   tau_0's on a joint is a warning (N m against mN m, a gear ratio applied twice or not at all);
 - a correlation with tau_0 below ANTI_CORRELATION is a warning (a sign-flipped column);
+- least squares leaving more than POOR_FIT of a joint's RMS torque unexplained is a warning
+  (noise larger than the torque, or data that are not this robot's dynamics in these units);
 - "not excited" (the regressor does not determine the base parameters: least_squares'
   ExcitationError, a property of the motion alone) and "does not fit" are told apart: the fit is
   refused when the physically consistent estimate, the identified file, leaves more than
-  `limit` (default FIT_LIMIT, `--max-residual`) of some joint's RMS torque unexplained. The
-  message says whether least squares fits (then only physically impossible parameters explain
-  the torque: a sign-flipped or mis-scaled column) or not (the data are not this robot's
-  dynamics in these units, or the noise is larger than the torque).
+  `limit` (default FIT_LIMIT = 100 %, `--max-residual`) of some joint's RMS torque unexplained,
+  i.e. does worse than predicting no torque at all, and FIT_GAP more than least squares does:
+  then only physically impossible parameters explain the torque (a sign-flipped or mis-scaled
+  column). A joint whose torque is all noise leaves about 100 % to both and is not refused.
 
 The written file (`generator_problem`): the identified robot file's text is validated by the
 generator's own reader (gen.robot.parse) before it is written, so `identify` never writes a
@@ -47,8 +49,11 @@ from wamrc.identification.log import Log
 if TYPE_CHECKING:  # identify runs these checks: no import at run time
     from wamrc.identification.identify import Identification
 
-FIT_LIMIT = 0.5
+FIT_LIMIT = 1.0
 """The largest share of a joint's RMS torque the identified file may leave unexplained."""
+FIT_GAP = 0.1
+"""... beyond least squares' share, before the fit is refused."""
+POOR_FIT = 0.5
 SCALE_FACTOR = 10.0
 ANTI_CORRELATION = -0.5
 LIMIT_SLACK = 0.1
@@ -107,21 +112,27 @@ def torque_warnings(identification: Identification) -> list[str]:
     return warnings
 
 
+def fit_warnings(identification: Identification) -> list[str]:
+    """Least squares' poor fits (module docstring)."""
+    least_squares = identification.ls.relative_residual
+    return [f"{identification.data.log.path}: tau{j + 1}: least squares leaves {share:.0%} of the RMS torque "
+            "unexplained (noise larger than the torque, or data that are not this robot's dynamics in these units?)"
+            for j, share in enumerate(least_squares) if share > POOR_FIT]
+
+
 def fit_problem(identification: Identification, limit: float = FIT_LIMIT) -> str | None:
     """Why the fit is refused (module docstring), or None."""
     consistent = identification.relative_residual(identification.beta_sdp)
     least_squares = identification.ls.relative_residual
-    worst = int(np.argmax(np.where(np.isfinite(consistent), consistent, np.inf)))
-    if consistent[worst] <= limit:
+    refused = [j for j in range(len(consistent)) if not (consistent[j] <= limit or
+                                                         consistent[j] <= least_squares[j] + FIT_GAP)]
+    if not refused:
         return None
-    path = identification.data.log.path
-    shares = f"the identified file leaves {consistent[worst]:.0%} of joint {worst + 1}'s RMS torque unexplained " \
-             f"(least squares {least_squares[worst]:.0%}; at most {limit:.0%} allowed, --max-residual)"
-    if least_squares[worst] <= limit:
-        return (f"{path}: tau{worst + 1}: the torque does not fit a physical model: {shares}; only physically "
-                "impossible parameters explain it (a sign-flipped or mis-scaled torque column?)")
-    return (f"{path}: tau{worst + 1}: the torque does not fit the model of {identification.model.robot.source.name}: "
-            f"{shares} (torque in other units, q in degrees, another robot, or noise larger than the torque?)")
+    j = max(refused, key=lambda k: consistent[k] - least_squares[k])
+    return (f"{identification.data.log.path}: tau{j + 1}: the torque does not fit a physical model: the identified "
+            f"file leaves {consistent[j]:.0%} of joint {j + 1}'s RMS torque unexplained, least squares "
+            f"{least_squares[j]:.0%} (at most {limit:.0%}, --max-residual): only physically impossible parameters "
+            "explain it (a sign-flipped or mis-scaled torque column?)")
 
 
 def generator_problem(text: str, out: Path) -> tuple[Robot | None, str | None]:
