@@ -20,6 +20,7 @@ excitation and reference files); it imports nothing of either.
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import os
 import stat
@@ -112,8 +113,14 @@ def file_kind(mode: int) -> str:
 
 def write_atomically(path: str | Path, data: str | bytes) -> None:
     """Write `data` (text as UTF-8) to `path` through a temporary sibling, fsynced and renamed over
-    `path` (module docstring). The folder must exist; OSError names what failed."""
+    `path` (module docstring). The folder must exist, and `path` is a regular file, a symbolic
+    link (replaced, not followed) or new: a device, FIFO or folder there is refused, never
+    replaced. OSError names what failed."""
     path = Path(path)
+    if os.path.lexists(path):
+        mode = os.lstat(path).st_mode
+        if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+            raise FileExistsError(errno.EEXIST, f"exists and is {file_kind(mode)}, not a file to replace", str(path))
     folder = path.parent if str(path.parent) else Path(".")
     handle, partial = tempfile.mkstemp(prefix=f".{path.name}.", dir=folder)
     try:

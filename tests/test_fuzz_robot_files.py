@@ -30,6 +30,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pinocchio_reference as ref
+from damage import damaged
 import pytest
 import tomli_w
 from hypothesis import HealthCheck, event, given, settings
@@ -128,21 +129,7 @@ def robot_files(draw, bases: tuple[Path, ...]) -> bytes:
     data = tomllib.loads(draw(st.sampled_from(bases)).read_text())
     for _ in range(draw(st.integers(1, 2))):
         draw(mutation(data))
-    text = tomli_w.dumps(data).encode()
-    damage = draw(st.sampled_from(["none"] * 15 + ["duplicate line", "delete line", "truncate", "bom", "bytes"]))
-    lines = text.splitlines(keepends=True)
-    k = draw(st.integers(0, max(len(lines) - 1, 0)))
-    if damage == "duplicate line" and lines:
-        lines.insert(k, lines[k])
-    elif damage == "delete line" and lines:
-        lines.pop(k)
-    elif damage == "truncate":
-        return text[:draw(st.integers(0, len(text)))]
-    elif damage == "bom":
-        return b"\xef\xbb\xbf" + text
-    elif damage == "bytes":
-        lines.insert(k, draw(st.binary(min_size=1, max_size=8)))
-    return b"".join(lines)
+    return draw(damaged(tomli_w.dumps(data).encode()))
 
 
 def check_generate(content: bytes) -> None:

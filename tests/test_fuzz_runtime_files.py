@@ -39,6 +39,7 @@ from hypothesis import strategies as st
 
 import wamrc.experiments.outputs
 import wamrc.experiments.sweep
+from damage import damaged
 from runtime_files import deadline, run_command, tree
 from wamrc.experiments import runner
 from wamrc.experiments.runner import resolve
@@ -123,25 +124,6 @@ def mutation(draw, document: dict) -> None:
     elif kind == "resize" and isinstance(container, list):
         del container[draw(st.integers(0, len(container))):]
         container.extend(draw(st.lists(numbers, max_size=2)))
-
-
-@st.composite
-def damaged(draw, text: bytes) -> bytes:
-    """`text` as is (most often) or with one line duplicated, deleted or cut, a BOM or stray bytes."""
-    damage = draw(st.sampled_from(["none"] * 12 + ["duplicate line", "delete line", "truncate", "bom", "bytes"]))
-    lines = text.splitlines(keepends=True)
-    k = draw(st.integers(0, max(len(lines) - 1, 0)))
-    if damage == "duplicate line" and lines:
-        lines.insert(k, lines[k])
-    elif damage == "delete line" and lines:
-        lines.pop(k)
-    elif damage == "truncate":
-        return text[:draw(st.integers(0, len(text)))]
-    elif damage == "bom":
-        return b"\xef\xbb\xbf" + text
-    elif damage == "bytes":
-        lines.insert(k, draw(st.binary(min_size=1, max_size=8)))
-    return b"".join(lines)
 
 
 @st.composite

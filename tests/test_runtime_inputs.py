@@ -413,7 +413,7 @@ def identify_command(log: Path, out: Path, *extra: str) -> tuple[int, str, str]:
 ])
 def test_identify_refuses_what_it_cannot_honestly_fit(case, phrase, logs, tmp_path):
     """A sign-flipped column is not "not excited": only physically impossible parameters fit it (the
-    identified file explains none of that joint's torque, least squares 64 %), with a warning
+    identified file explains none of that joint's torque: 116 %, least squares 54 %), with a warning
     naming the sign; a zero column is refused before the fit. Exit 2, nothing written."""
     status, _, stderr = identify_command(logs[case], tmp_path / "id.toml")
     errors = [line for line in stderr.splitlines() if ": error: " in line]

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from gen.files import UnreadableFile, check_utf8_path, one_line
+from gen.files import UnreadableFile, check_utf8_path, file_kind, one_line
 
 
 def _numbers(text: str) -> tuple[float, ...]:
@@ -115,6 +115,8 @@ def check_output_file(command: str, path: Path, flag: str = "--out") -> None:
     _output_path(command, path, flag)
     if path.is_dir():
         raise input_error(command, f"{path}: {flag}: is a folder, not a file")
+    if os.path.lexists(path) and not (path.is_symlink() or path.is_file()):
+        raise input_error(command, f"{path}: {flag}: exists and is {file_kind(os.lstat(path).st_mode)}, not a file")
     check_output_folder(command, path.parent if str(path.parent) else Path("."), flag)
 
 

@@ -79,6 +79,9 @@ MAX_SAMPLE_VALUES = 10_000_000
 """Controller samples x joints of one rollout: its dozen K x N signals then take at most ~1 GB."""
 MAX_PLANT_STEPS = 100_000_000
 """Plant steps of one rollout (~5 min of MuJoCo at 3 us a step)."""
+MAX_BASIS_VALUES = 1_000_000
+"""An excitation reference is evaluated in chunks of samples whose Fourier basis has at most this
+many values (8 MB each), whatever its length and harmonics."""
 MAX_CSV_BYTES = 64 * MEBIBYTE
 """A CSV reference (one period of samples) is at most 64 MiB."""
 MAX_REFERENCE = 1e4
@@ -361,7 +364,9 @@ def _trajectory(spec: ExperimentSpec, robot: Robot):
         stretch = 1.0 + mismatch
 
         def fourier(t: np.ndarray) -> Reference:
-            r, rd, rdd = excitation(np.asarray(t) / stretch)
+            chunk = max(1, MAX_BASIS_VALUES // (1 + 2 * excitation.harmonics))  # the basis of a chunk of samples
+            parts = [excitation(np.asarray(t[k:k + chunk]) / stretch) for k in range(0, len(t), chunk)]
+            r, rd, rdd = (np.concatenate([part[i] for part in parts]) for i in range(3))
             return Reference(r, rd / stretch, rdd / stretch**2)
 
         return fourier, excitation.period * stretch, excitation.period, 0.0

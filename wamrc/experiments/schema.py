@@ -71,7 +71,8 @@ the file's stem, made safe by `safe_name`) names the output folder OUT/NAME, so 
 NAME_PATTERN: letters, digits and `_ . , = + -`, starting with a letter or digit, at most
 MAX_NAME_LENGTH characters (no `/`, `..` or NUL: the folder is always inside OUT). Every
 number is finite and at most MAX_MAGNITUDE in size (no integer of a thousand digits), the
-actuator delay at most MAX_ACTUATOR_DELAY samples and a harmonic number at most MAX_HARMONIC;
+actuator delay at most MAX_ACTUATOR_DELAY samples, a joint's harmonics at most MAX_HARMONICS of
+numbers k at most MAX_HARMONIC;
 the payload's inertia is a physical tensor (positive semi-definite, triangle inequality).
 """
 
@@ -113,6 +114,8 @@ MAX_ACTUATOR_DELAY = MAX_LATENCY
 of the loop's certificate (wamrc.design.stability)."""
 MAX_HARMONIC = 10_000
 """The largest harmonic number k of a [[reference.joint]] (10 kHz at a 1 s period)."""
+MAX_HARMONICS = 100
+"""Harmonics [k, c_k, phi_k] of one [[reference.joint]]."""
 
 
 class ExperimentError(ValueError):
@@ -422,8 +425,8 @@ def _joint(joint: _Table) -> PeriodicReference:
     if period is None:
         raise joint.error("period", "missing")
     harmonics = joint.data.get("harmonics", [[1, 1.0, 0.0]])
-    if not isinstance(harmonics, list) or not harmonics:
-        raise joint.error("harmonics", f"must be a non-empty list of [k, c_k, phi_k], got {shown(harmonics)}")
+    if not isinstance(harmonics, list) or not 1 <= len(harmonics) <= MAX_HARMONICS:
+        raise joint.error("harmonics", f"must be a list of 1 to {MAX_HARMONICS} [k, c_k, phi_k], got {shown(harmonics)}")
     triples = []
     for i, harmonic in enumerate(harmonics):
         where = f"harmonics[{i}]"

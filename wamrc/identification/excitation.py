@@ -98,7 +98,8 @@ TIGHTENING = 1e-9
 """Relative tightening of the optimiser's constraints, room for rounding the result."""
 MAX_FILE_BYTES = MEBIBYTE
 """An excitation file is at most 1 MiB (the WAM's, 5 harmonics, is 3 KiB)."""
-MAX_HARMONICS = 1000
+MAX_HARMONICS = 200
+"""Of an excitation file (`excite` designs far fewer: MAX_CONSTRAINT_ENTRIES)."""
 MAX_JOINTS = 256
 MAX_PERIOD = 3600.0
 """s: an excitation's period (the optimiser's samples grow with the harmonics, not the period)."""

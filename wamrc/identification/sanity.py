@@ -99,7 +99,7 @@ def torque_warnings(identification: Identification) -> list[str]:
     for j in range(measured.shape[1]):
         rms, expected = (float(np.sqrt(np.mean(x[:, j] ** 2))) for x in (measured, predicted))
         if expected > 0.0 and not 1.0 / SCALE_FACTOR <= rms / expected <= SCALE_FACTOR:
-            warnings.append(f"{path}: tau{j + 1}: RMS {rms:.3g} N m, {rms / expected:.3g} times what "
+            warnings.append(f"{path}: tau{j + 1}: RMS {rms:.3g} N m, {rms / expected:.4g} times what "
                             f"{identification.model.robot.source.name} gives on this motion ({expected:.3g} N m): "
                             "another unit (mN m?) or gear ratio?")
         spread = np.std(measured[:, j]) * np.std(predicted[:, j])
