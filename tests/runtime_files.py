@@ -50,8 +50,14 @@ def deadline(seconds: float):
         signal.signal(signal.SIGALRM, previous)
 
 
+FIRST_USE = "wamrc: no generated/"
+"""The per-user cache's note when it generates a robot's code on first use (gen.cache): printed
+once per machine by whichever test comes first, so run_command leaves it out of stderr."""
+
+
 def run_command(*arguments: object) -> tuple[int, str, str]:
-    """`python -m wamrc ARGUMENTS` in this process: (exit status, stdout, stderr)."""
+    """`python -m wamrc ARGUMENTS` in this process: (exit status, stdout, stderr without the
+    cache's FIRST_USE note)."""
     stdout, stderr = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
         try:
@@ -59,7 +65,8 @@ def run_command(*arguments: object) -> tuple[int, str, str]:
                                  for argument in arguments])
         except SystemExit as exit_:
             status = exit_.code
-    return status, stdout.getvalue(), stderr.getvalue()
+    errors = "".join(line for line in stderr.getvalue().splitlines(keepends=True) if not line.startswith(FIRST_USE))
+    return status, stdout.getvalue(), errors
 
 
 def tree(folder: Path) -> set[str]:

@@ -19,7 +19,9 @@ Anything else (a traceback, a hang, another exit status, a second error line, a 
 OUT) fails, and hypothesis shrinks the case. The rollouts' figures are not drawn (they cost
 seconds each and are tested in test_runtime_inputs.py) and the rollout's size caps are lowered
 (runner.MAX_SAMPLE_VALUES, MAX_PLANT_STEPS), so every case takes well under a second; the runs
-are derandomised, so every run tries the same cases.
+are derandomised, so every run tries the same cases. (The odd strings name no shipped robot but
+wam7, whose code is committed: another's would be generated on first use, which takes longer
+than a case may.)
 """
 
 from __future__ import annotations
@@ -60,7 +62,7 @@ numbers = st.one_of(
 odd_strings = st.one_of(
     st.text(max_size=20),
     st.sampled_from(["", "../..", "/tmp/x", "a\0b", "x" * 300, "rc", "ct", "thesis", "A", "B", "D3", "Euler", "RK4",
-                     "float", "double", "wam7", "panda", "nan", "inf", "uniform", "normal", "as-built", "\ufeff"]),
+                     "float", "double", "wam7", "nan", "inf", "uniform", "normal", "as-built", "\ufeff"]),
 )
 values = st.recursive(st.one_of(numbers, odd_strings, st.booleans()),
                       lambda children: st.one_of(st.lists(children, max_size=7),

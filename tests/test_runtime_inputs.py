@@ -29,6 +29,7 @@ import numpy as np
 import pytest
 
 import wamrc.design.lmi
+from gen.files import write_atomically
 from gen.robot import RobotFileError, load
 from runtime_files import REASONS, SPECIAL_PATHS, deadline, run_command, special_path, tree
 from wamrc.design.stability import Implementation, LoopSpec, computed_torque_radius, sampled_state_matrix
@@ -115,6 +116,20 @@ def test_every_command_refuses_a_fifo_and_dev_zero_and_writes_nothing(command, k
         status, stdout, stderr = run_command(*COMMANDS[command](special_path(kind, tmp_path), out))
     assert status == 2 and stderr.count("\n") == 1 and REASONS[kind] in stderr, stderr
     assert stderr.startswith(f"python -m wamrc {command.split()[0]}: error: ") and not list(out.iterdir())
+
+
+@pytest.mark.parametrize("command", ["excite", "collect", "identify"])
+def test_an_output_file_that_is_a_fifo_or_a_folder_is_refused_first(command, tmp_path):
+    """The file commands' --out: a FIFO (which an atomic rename would replace: a device or FIFO is
+    never replaced) or a folder is one line before any work."""
+    for target, reason in ((special_path("fifo", tmp_path), "exists and is a FIFO, not a file"),
+                           (tmp_path, "is a folder, not a file")):
+        arguments = {"excite": ("excite",), "collect": ("collect", "--excitation", "x.toml"),
+                     "identify": ("identify", "--robot", "wam7", "--data", "x.csv")}[command]
+        status, _, stderr = run_command(*arguments, "--out", target)
+        assert status == 2 and stderr.count("\n") == 1 and reason in stderr, stderr
+    with pytest.raises(FileExistsError, match="exists and is a FIFO, not a file to replace"):
+        write_atomically(tmp_path / "fifo.toml", "text")
 
 
 @pytest.mark.parametrize("name, reason", [
@@ -261,6 +276,8 @@ def test_design_with_a_missing_field_fails_before_the_design(monkeypatch):
                                                                            "magnitude, got an integer of 401 digits"),
     ({"reference": {"joint": [{"period": 1.0, "harmonics": [[10 ** 9, 1.0, 0.0]]}] * 2}}, "k must be an integer"),
     ({"duration": 1e6}, "duration: 1e+06 s at 0.001 s is 1e+09 samples of 2 joints, more than"),
+    ({"reference": {"joint": [{"period": 1e6}] * 2}}, "reference.period: L_Ref = 1e+06 s gives the RC a delay of "
+                                                       "1e+09 samples, more than the 20000"),
     ({"imperfections": {"actuator_delay": 2 ** 40}}, "actuator_delay: must be at most 1000"),
     ({"imperfections": {"payload": {"mass": 1.0, "inertia": [1.0, 1.0, 3.0, 0.0, 0.0, 0.0]}}},
      "payload.inertia: violates the triangle inequality"),

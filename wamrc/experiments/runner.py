@@ -46,7 +46,6 @@ import warnings
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -58,6 +57,7 @@ from wamrc.control.firmware import CT, RC, FirmwareController
 from wamrc.control.gains import THESIS_GAINS, RepetitiveGains
 from wamrc.control.linearization import FeedbackLinearization, generated_folder, load_dynamics
 from wamrc.control.repetitive import JointSwitch, RepetitiveController, corrected_delay
+from wamrc.design.stability import MAX_DELAY_SAMPLES, Implementation, LoopSpec
 from wamrc.dynamics.compiled import CompiledDynamics
 from wamrc.dynamics.generated import find_generated
 from wamrc.experiments.metrics import STEADY_STATE_FROM, absolute_integral, feedback_effort, high_frequency_rms
@@ -65,9 +65,6 @@ from wamrc.experiments.schema import ExperimentSpec
 from wamrc.plant.closed_loop import DivergedError, run_closed_loop, run_python_loop
 from wamrc.plant.simulator import Plant, PlantOptions
 from wamrc.trajectories import JointTrajectory, Reference, SampledPeriodicReference, trajectory_a, trajectory_b
-
-if TYPE_CHECKING:  # the design's modules are imported only when an experiment designs its gains
-    from wamrc.design.stability import Implementation
 
 ENGINES = ("c", "python")
 THESIS_CT = (64.0, 16.0)
@@ -237,6 +234,10 @@ def resolve(spec: ExperimentSpec, robot: Robot | None = None) -> Resolved:
         raise spec.error(where, f"L_Ref = {design_period:g} s is not a whole number of samples of "
                                 f"{spec.sample_time:g} s")
     delay = corrected_delay(design_period, spec.controller.cutoff)
+    if not delay / spec.sample_time <= MAX_DELAY_SAMPLES:
+        raise spec.error(where, f"L_Ref = {design_period:g} s gives the RC a delay of {delay / spec.sample_time:.4g} "
+                                f"samples, more than the {MAX_DELAY_SAMPLES} its memory (and its certificate) holds "
+                                "(give controller.period)")
     if spec.controller.gains == "design":
         design_spec(spec, delay)  # the design's own checks, before anything is computed
     nticks = int(round(spec.duration / spec.sample_time))
@@ -520,8 +521,6 @@ def loop_as_built(spec: ExperimentSpec) -> Implementation:
     (wamrc.design.stability.Implementation): its sample time, its actuator delay as latency and
     its velocity (the true one: "exact"; velocity_cutoff = inf: the backward difference; else
     the low-passed difference)."""
-    from wamrc.design.stability import Implementation
-
     cutoff = spec.imperfections.velocity_cutoff
     velocity = "exact" if cutoff is None else "difference" if math.isinf(cutoff) else "filtered"
     return Implementation(latency=spec.imperfections.actuator_delay, velocity=velocity,
@@ -536,7 +535,6 @@ def _design_spec(cutoff: float, delay: float, sample_time: float, options: tuple
     loop as built `own`: the least input weight F whose gains decay at beta and keep the gain
     margin in every one of them (DesignSpec.as_built)."""
     from wamrc.design.lmi import REAL_LOOPS, DesignSpec
-    from wamrc.design.stability import LoopSpec
 
     settings = dict(options)
     loop = LoopSpec(wc=cutoff, delay=delay, sample_time=sample_time)

@@ -94,5 +94,6 @@ def findings(rollout: Rollout) -> list[str]:
         clauses.append(f"not bounded: steady-state peak |e| = {summary['e_peak']:.3g} rad >= {BOUND:g} rad "
                        f"(from {rollout.steady_from:g} s)")
     position = rollout.info.get("limits", {}).get("position", [])
-    clauses += [f"joint {j + 1} at its position limit for {count} samples" for j, count in enumerate(position) if count]
+    clauses += [f"joint {j + 1} at its position limit for {count} sample{'s' if count != 1 else ''}"
+                for j, count in enumerate(position) if count]
     return clauses

@@ -156,9 +156,9 @@ def limit_warnings(rollout: Rollout) -> list[str]:
     """One line per joint that reached its position limit during the collection: MuJoCo's limit
     then pushed the arm, the logged (applied) torque lacks that push, and an identification on
     the log is biased (trim the samples, or lower the excitation's amplitude or --position-margin)."""
-    return [f"joint {j + 1} at its position limit for {count} samples ({count * rollout.sample_time:.3g} s): the "
-            "logged torque lacks the limit's, so an identification on this log is biased (a smaller excitation, "
-            "or a larger --position-margin of excite)"
+    return [f"joint {j + 1} at its position limit for {count} sample{'s' if count != 1 else ''} "
+            f"({count * rollout.sample_time:.3g} s): the logged torque lacks the limit's, so an identification on "
+            "this log is biased (a smaller excitation, or a larger --position-margin of excite)"
             for j, count in enumerate(rollout.info["limits"]["position"]) if count]
 
 

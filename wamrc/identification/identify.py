@@ -31,7 +31,7 @@ from gen.base_parameters import BaseParameters, base_parameters
 from gen.drives import drive_kinds, parameter_values
 from gen.files import UnreadableFile, check_utf8_path, shown, write_atomically
 from gen.robot import NAME_MAX_LENGTH, NAME_PATTERN, NAME_RULE, Robot, RobotFileError
-from wamrc.cli import input_error, warn
+from wamrc.cli import check_output_file, input_error, warn
 from wamrc.dynamics.compiled import CompiledDynamics
 from wamrc.dynamics.generated import GeneratedCodeError, find_generated
 from wamrc.identification.consistent import (PRIOR_WEIGHT, ConsistencyError, completed_standard,
@@ -232,6 +232,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    check_output_file(COMMAND, args.out)
     try:
         identification, extras = _run(args)
         text, identified = _verdict(args, identification, extras["name"])
