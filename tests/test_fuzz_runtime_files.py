@@ -38,6 +38,7 @@ import numpy as np
 import tomli_w
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
+from tqdm import tqdm
 
 import wamrc.experiments.outputs
 import wamrc.experiments.sweep
@@ -143,9 +144,11 @@ def toml_files(draw, documents: tuple[dict, ...], mutations: tuple[int, int] = (
 
 @contextlib.contextmanager
 def small_rollouts():
-    """No figures, and rollouts of at most 20,000 sample values and 200,000 plant steps."""
+    """No figures, no progress bar (on stderr after a second), and rollouts of at most 20,000
+    sample values and 200,000 plant steps."""
     with mock.patch.object(wamrc.experiments.outputs, "plot_rollout", lambda *args, **kwargs: []), \
             mock.patch.object(wamrc.experiments.sweep, "_figures", lambda *args, **kwargs: None), \
+            mock.patch.object(wamrc.experiments.sweep, "progress_bar", lambda total, label: tqdm(disable=True)), \
             mock.patch.object(runner, "MAX_SAMPLE_VALUES", 20_000), mock.patch.object(runner, "MAX_PLANT_STEPS", 200_000):
         yield
 

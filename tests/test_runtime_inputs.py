@@ -165,6 +165,18 @@ def test_run_writes_only_under_out_and_replaces_its_folder(tmp_path):
     assert status == 2 and "--out: exists and is not a folder" in stderr
 
 
+@pytest.mark.parametrize("options, text, message", [
+    (("--generated", "/nonexistent"), "", "--generated: /nonexistent/manifest.json: missing"),
+    (("--engine", "python"), "[imperfections]\nsaturation = true\n", "imperfections.saturation: torque saturation is "
+                                                                     "in the C controller only"),
+])
+def test_run_options_the_rollout_cannot_honour_are_one_line(options, text, message, tmp_path):
+    path = write(tmp_path, "e.toml", 'duration = 0.1\n[reference]\ntrajectory = "B"\n' + text)
+    status, _, stderr = run_command("run", path, "--out", tmp_path / "out", *options)
+    assert status == 2 and stderr.count("\n") == 1 and message in stderr, stderr
+    assert tree(tmp_path) == {"e.toml"}
+
+
 def test_a_diverging_plant_exits_3_in_one_line_and_writes_no_mujoco_log(tmp_path, monkeypatch):
     """The thesis' gains at 4 ms with one sample of delay (issue 22): the certificate of that loop
     warns (radius 1.15), the rollout diverges: exit 3 and, with --require-as-built, exit 2 before

@@ -24,11 +24,14 @@ import sys
 from pathlib import Path
 
 from wamrc.cli import check_output_folder, input_error, warn
+from wamrc.control.firmware import ControllerError
+from wamrc.dynamics.generated import GeneratedCodeError
 from wamrc.experiments.outputs import report
-from wamrc.experiments.runner import ENGINES, Resolved, Rollout, resolve, simulate
+from wamrc.experiments.runner import ENGINES, Resolved, Rollout, check_engine, resolve, simulate
 from wamrc.experiments.schema import ExperimentError, load_experiment, shipped_experiments
 from wamrc.experiments.verdict import EXIT_UNBOUNDED, certificates
 from wamrc.plant.closed_loop import DivergedError
+from wamrc.plant.mjcf import PlantError
 
 COMMAND = "run"
 
@@ -53,6 +56,7 @@ def main(args: argparse.Namespace) -> int:
     try:
         spec = load_experiment(args.experiment)
         resolved = resolve(spec)
+        check_engine(spec, args.engine)
     except ExperimentError as error:
         raise input_error(COMMAND, str(error)) from None
     check_output_folder(COMMAND, args.out / spec.name)
@@ -67,6 +71,9 @@ def main(args: argparse.Namespace) -> int:
             warn(COMMAND, message + "; the run may diverge")
     try:
         rollout = simulate(resolved, engine=args.engine, generated=args.generated)
+    except (ExperimentError, GeneratedCodeError, PlantError, ControllerError) as error:
+        raise input_error(COMMAND, f"--generated: {error}" if isinstance(error, GeneratedCodeError) else str(error)) \
+            from None
     except DivergedError as error:
         print(f"python -m wamrc {COMMAND}: unbounded: {spec.name}: {error}; nothing written (exit {EXIT_UNBOUNDED})",
               file=sys.stderr)

@@ -627,14 +627,7 @@ def simulate(resolved: Resolved, *, engine: str = "c", generated: str | Path | N
     """One rollout of the resolved experiment from `initial` = (q0, qd0), by default on the
     reference (q0 = r(0), qd0 = r'(0)). Raises DivergedError if MuJoCo diverges."""
     spec = resolved.spec
-    if engine not in ENGINES:
-        raise ValueError(f"engine: unknown value {engine!r} (expected one of {list(ENGINES)})")
-    if engine == "python":
-        if resolved.spec.imperfections.saturation:
-            raise spec.error("imperfections.saturation", "torque saturation is in the C controller only: "
-                                                         "use engine c")
-        if spec.controller.precision != "double":
-            raise spec.error("controller.precision", "the float build is C: use engine c")
+    check_engine(spec, engine)
     robot = resolved.robot
     plant = Plant(robot, resolved.plant_options)
     if spec.imperfections.payload is not None:
@@ -669,6 +662,18 @@ def simulate(resolved: Resolved, *, engine: str = "c", generated: str | Path | N
                    signals["tau_applied"], resolved.steady_from,
                    np.array([link.effort if link.effort is not None else np.nan for link in robot.links]),
                    reference.acceleration)
+
+
+def check_engine(spec: ExperimentSpec, engine: str) -> None:
+    """What only the C engine has: an ExperimentError if `spec` needs it and `engine` is "python"."""
+    if engine not in ENGINES:
+        raise ValueError(f"engine: unknown value {engine!r} (expected one of {list(ENGINES)})")
+    if engine == "python":
+        if spec.imperfections.saturation:
+            raise spec.error("imperfections.saturation", "torque saturation is in the C controller only: "
+                                                         "use engine c")
+        if spec.controller.precision != "double":
+            raise spec.error("controller.precision", "the float build is C: use engine c")
 
 
 def _python_controller(resolved: Resolved) -> JointSwitch:
