@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -53,6 +54,7 @@ from wamrc.dynamics.generated import GeneratedCodeError
 from wamrc.experiments.imperfections import Imperfections
 from wamrc.experiments.metrics import STEADY_STATE_FROM
 from wamrc.experiments.outputs import report
+from wamrc.experiments.verdict import EXIT_UNBOUNDED
 from wamrc.experiments.runner import THESIS_CT, Gains, Resolved, Rollout, resolve, resolve_gains
 from wamrc.experiments.runner import simulate as runner_simulate
 from wamrc.experiments.schema import ControllerSpec, ExperimentSpec, PlantSpec, ReferenceSpec
@@ -254,7 +256,12 @@ def main(args: argparse.Namespace) -> int:
     experiment = experiment_from_arguments(args, "case2")
     options = replace(SIMULATION_OPTIONS, integrator=args.integrator)
     robot = load("wam7")
-    rollout = run(experiment, robot, engine=args.engine, plant_options=options,
-                  generated=load_generated(robot, args.generated, "case2"))
+    generated = load_generated(robot, args.generated, "case2")
+    try:
+        rollout = run(experiment, robot, engine=args.engine, plant_options=options, generated=generated)
+    except DivergedError as error:
+        print(f"python -m wamrc case2: unbounded: {experiment.name}: {error}; nothing written (exit {EXIT_UNBOUNDED})",
+              file=sys.stderr)
+        return EXIT_UNBOUNDED
     return report("case2", rollout, args.out / experiment.name, title=experiment.name,
                   controller=experiment.controller, allow_unbounded=args.allow_unbounded)
