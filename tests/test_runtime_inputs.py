@@ -329,6 +329,15 @@ def test_sweep_distributions_are_checked_before_any_run(sample, message, tmp_pat
     assert not (tmp_path / "out").exists()
 
 
+def test_a_constant_uniform_draw_with_a_negative_zero_is_a_constant(tmp_path):
+    """uniform = [0.0, -0.0] (found by the fuzz: numpy's uniform refuses high - low = -0.0)."""
+    sweep = sweeping.load_sweep(write(tmp_path, "zero.toml", SWEEP + "[sample]\nposition_noise = { uniform = "
+                                                                     "[0.0, -0.0] }\n"))
+    work = sweeping.tasks(sweep, 2, 0)
+    sweeping.check_draws(sweep, work)
+    assert {document["imperfections"]["position_noise"] for document, *_ in work} == {0.0}
+
+
 def test_a_sweep_resumes_past_a_torn_last_row_and_refuses_a_foreign_one(tmp_path):
     sweep = sweeping.load_sweep(write(tmp_path, "small.toml", SWEEP))
     out = tmp_path / "out"

@@ -153,7 +153,7 @@ def _distributions(table: _Table) -> tuple[tuple[str, str, tuple[float, float]],
             raise where.error(kind, f"needs two finite numbers lo <= hi, got {shown(parameters)}")
         if kind == "normal" and not numbers[1] >= 0.0:
             raise where.error(kind, f"needs a standard deviation >= 0, got {shown(parameters)}")
-        result.append((key, kind, numbers))
+        result.append((key, kind, (numbers[0] + 0.0, numbers[1] + 0.0)))  # + 0.0: no -0.0 (numpy's uniform refuses [0, -0])
     return tuple(result)
 
 
