@@ -62,7 +62,7 @@ numbers = st.one_of(
 )
 odd_strings = st.one_of(
     st.text(max_size=20),
-    st.sampled_from(["", "../..", "/tmp/x", "a\0b", "x" * 300, "rc", "ct", "thesis", "A", "B", "D3", "Euler", "RK4",
+    st.sampled_from(["", "../..", "/etc/x", "a\0b", "x" * 300, "rc", "ct", "thesis", "A", "B", "D3", "Euler", "RK4",
                      "float", "double", "wam7", "nan", "inf", "uniform", "normal", "as-built", "\ufeff"]),
 )
 values = st.recursive(st.one_of(numbers, odd_strings, st.booleans()),

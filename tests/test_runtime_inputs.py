@@ -133,7 +133,7 @@ def test_an_output_file_that_is_a_fifo_or_a_folder_is_refused_first(command, tmp
 
 
 @pytest.mark.parametrize("name, reason", [
-    ("../..", "is not a folder name"), ("/tmp/elsewhere", "is not a folder name"), ("a\0b", "is not a folder name"),
+    ("../..", "is not a folder name"), ("/etc/elsewhere", "is not a folder name"), ("a\0b", "is not a folder name"),
     ("x" * 300, "must have at most 64 characters"), (".hidden", "is not a folder name"), ("", "non-empty string"),
 ])
 def test_names_that_would_leave_the_output_folder_are_refused(name, reason):
