@@ -84,7 +84,7 @@ def read_bytes(path: str | Path, limit: int) -> bytes:
         if not stat.S_ISREG(status.st_mode):
             raise UnreadableFile(f"not a regular file ({file_kind(status.st_mode)})")
         if status.st_size > limit:
-            raise UnreadableFile(f"too large: {status.st_size:,} bytes, more than the {size_text(limit)} allowed")
+            raise UnreadableFile(f"larger than {_limit_text(limit)}: {status.st_size:,} bytes")
         with open(descriptor, "rb", closefd=False) as file:
             data = file.read(limit + 1)
     except OSError as error:
@@ -92,8 +92,14 @@ def read_bytes(path: str | Path, limit: int) -> bytes:
     finally:
         os.close(descriptor)
     if len(data) > limit:
-        raise UnreadableFile(f"too large: grew past the {size_text(limit)} allowed while it was read")
+        raise UnreadableFile(f"larger than {_limit_text(limit)} (it grew while it was read)")
     return data
+
+
+def _limit_text(limit: int) -> str:
+    """E.g. "1048576 bytes (1 MiB)", "100 bytes"."""
+    readable = size_text(limit)
+    return f"{limit} bytes" + (f" ({readable})" if readable != f"{limit:,} bytes" else "")
 
 
 def read_text(path: str | Path, limit: int) -> str:

@@ -199,12 +199,12 @@ def load(name_or_path: str | Path, strict: bool = False) -> Robot:
     if not os.path.lexists(path):
         raise RobotFileError(path, "file", f"No such file or directory (give a robot file, or a shipped robot: "
                                            f"{', '.join(shipped_robots())})")
-    return parse(_read(path), path, strict)
+    return from_bytes(read_regular_file(path), path, strict)
 
 
-def parse(raw: bytes, path: Path, strict: bool = False) -> Robot:
-    """Validate the bytes `raw` of a robot file as `load` does (`path` names it in messages and
-    becomes Robot.source): a writer checks the file it is about to write with it."""
+def from_bytes(raw: bytes, path: Path, strict: bool = False) -> Robot:
+    """Validate the robot file `raw` (bytes of TOML) as if read from `path` (which messages name
+    and generated files record); as `load`. A writer checks the file it is about to write with it."""
     try:
         text = raw.decode("utf-8").removeprefix("\ufeff")  # a byte-order mark is allowed
         data = tomllib.loads(text)
@@ -219,11 +219,11 @@ def parse(raw: bytes, path: Path, strict: bool = False) -> Robot:
     return robot
 
 
-def _read(path: Path) -> bytes:
-    """The bytes of a regular file of at most MAX_FILE_BYTES with a UTF-8 path (generated files
-    record it; gen.files.read_bytes: a FIFO, device or directory is refused without waiting on it)."""
+def read_regular_file(path: Path, max_bytes: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of a regular file of at most `max_bytes` with a UTF-8 path (generated files record
+    it; gen.files.read_bytes: a FIFO, device or directory is refused without waiting on it)."""
     try:
-        return read_bytes(path, MAX_FILE_BYTES)
+        return read_bytes(path, max_bytes)
     except UnreadableFile as error:
         raise RobotFileError(path, "file", error.reason) from None
 

@@ -25,7 +25,7 @@ logged motion, tau_0 = Yb(q, qd, qdd) beta_0 (its parameters, filtered like the 
   column). A joint whose torque is all noise leaves about 100 % to both and is not refused.
 
 The written file (`generator_problem`): the identified robot file's text is validated by the
-generator's own reader (gen.robot.parse) before it is written, so `identify` never writes a
+generator's own reader (gen.robot.from_bytes) before it is written, so `identify` never writes a
 file `python -m gen` refuses. Drive parameters the SDP left below zero by no more than its
 solver's tolerance (DRIVE_TOLERANCE of the largest of that kind: the constraint pi >= 0 met
 to rounding) are set to zero first (`without_rounding_negatives`); anything else the
@@ -43,7 +43,7 @@ import numpy as np
 from typing import TYPE_CHECKING
 
 from gen.drives import drive_kinds
-from gen.robot import PARAMETERS_PER_LINK, Robot, RobotFileError, parse
+from gen.robot import PARAMETERS_PER_LINK, Robot, RobotFileError, from_bytes
 from wamrc.identification.log import Log
 
 if TYPE_CHECKING:  # identify runs these checks: no import at run time
@@ -139,7 +139,7 @@ def generator_problem(text: str, out: Path) -> tuple[Robot | None, str | None]:
     """(the Robot the generator reads from the identified file's `text`, None) or (None, why it
     refuses it) (module docstring)."""
     try:
-        return parse(text.encode("utf-8"), out), None
+        return from_bytes(text.encode("utf-8"), out), None
     except RobotFileError as error:
         return None, (f"{out}: {error.field}: the identified parameters are not a valid robot file ({error.reason}); "
                       "nothing written")
