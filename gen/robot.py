@@ -204,7 +204,7 @@ def load(name_or_path: str | Path, strict: bool = False) -> Robot:
 
 def from_bytes(raw: bytes, path: Path, strict: bool = False) -> Robot:
     """Validate the robot file `raw` (bytes of TOML) as if read from `path` (which messages name
-    and generated files record); as `load`. A writer checks the file it is about to write with it."""
+    and generated files record); as `load`."""
     try:
         text = raw.decode("utf-8").removeprefix("\ufeff")  # a byte-order mark is allowed
         data = tomllib.loads(text)
