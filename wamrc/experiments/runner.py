@@ -16,7 +16,10 @@ with cut-off wc, D = round(L / Ts) samples.
 
 Metrics (`Rollout.summary`), on the true joint angles, e = r - q:
 - the steady-state window starts when the reference becomes periodic (17 s for the thesis'
-  trajectories) if the run is longer than that, else at half the run;
+  trajectories) if the run is longer than that, else at half the run. A repetitive controller
+  is still learning there (its memory fills over the first periods and converges at its loop's
+  decay rate), so the summary also reports the window's second half, after that transient:
+  e_late and e_peak_late (the two windows can rank controllers differently; compare both);
 - e_ss: sum over joints of int |e_j| dt over the steady window (rectangle rule on the samples);
   e_peak: max |e_j| over the window and joints; tau_ratio: max_j max_k |tau_j| / effort_j of
   the applied torque over the robot file's effort (NaN if the file gives none), saturated or
@@ -25,7 +28,9 @@ Metrics (`Rollout.summary`), on the true joint angles, e = r - q:
   any controller that tracks has to spend); u_hf: the largest joint's RMS of u above 50 Hz over
   the steady window (what the feedback injects beyond the task's harmonics: quantisation and
   noise through the gains, loop oscillations; wamrc.experiments.metrics); bounded: the rollout
-  completed (MuJoCo did not diverge, the supervisor latched no fault) and e_peak < BOUND.
+  completed (MuJoCo did not diverge, the supervisor latched no fault) and e_peak < BOUND;
+  joint_limit_samples: the samples at which some joint is at or beyond its position range
+  (wamrc.experiments.verdict turns these into the run's verdict).
 Per joint (`Rollout.metrics`): the four Table 1 columns, the feedback effort, u_hf and the peak
 applied torque; `info["limits"]` counts the samples at or beyond each joint's position range,
 over its continuous torque (the robot file's effort) and over its velocity limit.
@@ -34,22 +39,25 @@ over its continuous torque (the robot file's effort) and over its velocity limit
 from __future__ import annotations
 
 import dataclasses
+import io
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gen.drives import drive_kinds, parameter_values
+from gen.files import MEBIBYTE, UnreadableFile, read_text, shown
 from gen.robot import PARAMETERS_PER_LINK, Robot, RobotFileError, load
 from wamrc.control.computed_torque import ComputedTorque
 from wamrc.control.firmware import CT, RC, FirmwareController, unsupervised
 from wamrc.control.gains import THESIS_GAINS, RepetitiveGains
 from wamrc.control.linearization import FeedbackLinearization, generated_folder, load_dynamics
 from wamrc.control.repetitive import JointSwitch, RepetitiveController, corrected_delay
+from wamrc.design.stability import MAX_DELAY_SAMPLES, Implementation, LoopSpec
 from wamrc.dynamics.compiled import CompiledDynamics
 from wamrc.dynamics.generated import find_generated
 from wamrc.experiments.metrics import STEADY_STATE_FROM, absolute_integral, feedback_effort, high_frequency_rms
@@ -58,15 +66,23 @@ from wamrc.plant.closed_loop import DivergedError, run_closed_loop, run_python_l
 from wamrc.plant.simulator import Plant, PlantOptions
 from wamrc.trajectories import JointTrajectory, Reference, SampledPeriodicReference, trajectory_a, trajectory_b
 
-if TYPE_CHECKING:  # the design's modules are imported only when an experiment designs its gains
-    from wamrc.design.stability import Implementation
-
 ENGINES = ("c", "python")
 THESIS_CT = (64.0, 16.0)
 """KP, KD of the thesis' computed torque (section 5.2: Ts = 0.5 s, xi = 1)."""
 BOUND = 0.1
 """A steady-state tracking error above 0.1 rad (5.7 degrees) counts as a lost (unbounded) run."""
 TRAJECTORIES = {"A": trajectory_a, "B": trajectory_b}
+MAX_SAMPLE_VALUES = 10_000_000
+"""Controller samples x joints of one rollout: its dozen K x N signals then take at most ~1 GB."""
+MAX_PLANT_STEPS = 100_000_000
+"""Plant steps of one rollout (~5 min of MuJoCo at 3 us a step)."""
+MAX_BASIS_VALUES = 1_000_000
+"""An excitation reference is evaluated in chunks of samples whose Fourier basis has at most this
+many values (8 MB each), whatever its length and harmonics."""
+MAX_CSV_BYTES = 64 * MEBIBYTE
+"""A CSV reference (one period of samples) is at most 64 MiB."""
+MAX_REFERENCE = 1e4
+"""|r| [rad or m] of a reference at most this (a position of 10,000 rad is a unit or typing error)."""
 
 
 @dataclass(frozen=True)
@@ -178,65 +194,107 @@ class Rollout:
         metrics["tau_peak"] = np.abs(self.applied).max(axis=0).tolist()
         return metrics
 
+    @property
+    def late_from(self) -> float:
+        """Start of the steady window's second half [s] (module docstring)."""
+        return self.steady_from + (self.time[-1] + self.sample_time - self.steady_from) / 2.0
+
     def summary(self) -> dict[str, float | bool]:
-        """e_ss, e_peak, tau_ratio, u_0, feedback, u_hf and bounded (module docstring)."""
-        first = int(round(self.steady_from / self.sample_time))
-        steady = np.abs(self.error[first:])
-        e_peak = float(steady.max()) if steady.size else 0.0
+        """e_ss, e_peak, e_late, e_peak_late, tau_ratio, u_0, feedback, u_hf, bounded and
+        joint_limit_samples (module docstring)."""
+        e_peak, e_peak_late = (self._peak(start) for start in (self.steady_from, self.late_from))
         effort = self.effort if self.effort is not None else np.full(self.q.shape[1], np.nan)
         finite = np.isfinite(effort)
         ratio = float((np.abs(self.applied[:, finite]) / effort[finite]).max()) if finite.any() else math.nan
-        return {"e_ss": float(self.integral("e", self.steady_from).sum()), "e_peak": e_peak, "tau_ratio": ratio,
-                "u_0": float(self.integral("u", 0.0).sum()),
+        return {"e_ss": float(self.integral("e", self.steady_from).sum()), "e_peak": e_peak,
+                "e_late": float(self.integral("e", self.late_from).sum()), "e_peak_late": e_peak_late,
+                "tau_ratio": ratio, "u_0": float(self.integral("u", 0.0).sum()),
                 "feedback": float(feedback_effort(self.nu, self.reference_acceleration, self.sample_time).sum()),
                 "u_hf": float(max(high_frequency_rms(self.nu, self.sample_time, start=self.steady_from))),
-                "bounded": bool(not self.info.get("fault") and e_peak < BOUND)}
+                "bounded": bool(not self.info.get("fault") and e_peak < BOUND),
+                "joint_limit_samples": int(self.info.get("samples_at_joint_limits", 0))}
+
+    def _peak(self, start: float) -> float:
+        """max |e| over the samples from `start` and the joints."""
+        window = np.abs(self.error[int(round(start / self.sample_time)):])
+        return float(window.max()) if window.size else 0.0
 
 
 def resolve(spec: ExperimentSpec, robot: Robot | None = None) -> Resolved:
     """Check `spec` against its robot and compute everything the rollout needs; raises
-    ExperimentError naming the field."""
-    if robot is None:
-        try:
-            robot = load(spec.robot)
-        except RobotFileError as error:
-            raise spec.error("robot", f"unknown robot or bad robot file ({error})") from None
+    ExperimentError naming the field. Every check (`check`, then the reference's files and
+    values) comes before the one long computation, the gain design."""
+    robot = robot if robot is not None else load_robot(spec)
+    model = check(spec, robot)
     n = robot.ndof
-    if spec.sample_time < spec.plant.timestep or not _fits(spec.sample_time, spec.plant.timestep):
-        raise spec.error("sample_time", f"{spec.sample_time:g} s is not a multiple of the plant step "
-                                        f"{spec.plant.timestep:g} s")
-    if spec.duration < spec.sample_time:
-        raise spec.error("duration", f"{spec.duration:g} s is shorter than one sample ({spec.sample_time:g} s)")
-    imperfections = spec.imperfections
     trajectory, task_period, design_default, periodic_from = _trajectory(spec, robot)
     design_period = spec.controller.period or design_default
     where = "controller.period" if spec.controller.period else "reference.period"
     if not _fits(design_period, spec.sample_time):
         raise spec.error(where, f"L_Ref = {design_period:g} s is not a whole number of samples of "
                                 f"{spec.sample_time:g} s")
+    delay = corrected_delay(design_period, spec.controller.cutoff)
+    if not delay / spec.sample_time <= MAX_DELAY_SAMPLES:
+        raise spec.error(where, f"L_Ref = {design_period:g} s gives the RC a delay of {delay / spec.sample_time:.4g} "
+                                f"samples, more than the {MAX_DELAY_SAMPLES} its memory (and its certificate) holds "
+                                "(give controller.period)")
+    if spec.controller.gains == "design":
+        design_spec(spec, delay)  # the design's own checks, before anything is computed
     nticks = int(round(spec.duration / spec.sample_time))
     t = np.arange(nticks) * spec.sample_time
-    reference = Reference(*(np.ascontiguousarray(x, dtype=float) for x in trajectory(t)))
+    try:
+        with np.errstate(all="ignore"):  # a reference that overflows is named by _check_reference
+            reference = Reference(*(np.ascontiguousarray(x, dtype=float) for x in trajectory(t)))
+    except OverflowError as error:  # Python's float arithmetic (omega ** 2 of a tiny period)
+        raise spec.error("reference", f"its values overflow ({error})") from None
     if reference.position.shape != (nticks, n):
         raise spec.error("reference", f"gives {reference.position.shape[-1]} joints, {robot.name} has {n}")
-    _check_limits(spec, robot, t, reference.position)
-    repetitive = _law(spec, n)
-    delay = corrected_delay(design_period, spec.controller.cutoff)
+    _check_reference(spec, robot, t, reference)
+    effort = np.array([link.effort for link in robot.links], dtype=float) if spec.imperfections.saturation \
+        else np.full(n, np.inf)
+    options = PlantOptions(timestep=spec.plant.timestep, integrator=spec.plant.integrator, visual=False,
+                           rotor_inertia=spec.plant.rotor_inertia, joint_friction=spec.plant.joint_friction)
     gains = resolve_gains(spec, n, delay)
-    effort = np.full(n, np.inf)
-    if imperfections.saturation:
+    return Resolved(spec, robot, reference, periodic_from, task_period, design_period, _law(spec, n), gains, delay,
+                    _nominal_parameters(spec, model or robot), effort, options, model)
+
+
+def load_robot(spec: ExperimentSpec) -> Robot:
+    """The plant's robot file of `spec` (a shipped name or a path; gen.robot.load)."""
+    try:
+        return load(spec.robot)
+    except RobotFileError as error:
+        raise spec.error("robot", f"unknown robot or bad robot file ({error})") from None
+
+
+def check(spec: ExperimentSpec, robot: Robot) -> Robot | None:
+    """Every check of `spec` against `robot` that needs neither the reference nor the design:
+    the clock and the rollout's size, the laws and explicit gains, saturation, imperfections,
+    the plant's drive model and the controller's model file (returned; None: the plant's)."""
+    n = robot.ndof
+    if spec.sample_time < spec.plant.timestep or not _fits(spec.sample_time, spec.plant.timestep):
+        raise spec.error("sample_time", f"{spec.sample_time:g} s is not a multiple of the plant step "
+                                        f"{spec.plant.timestep:g} s")
+    if spec.duration < spec.sample_time:
+        raise spec.error("duration", f"{spec.duration:g} s is shorter than one sample ({spec.sample_time:g} s)")
+    samples = spec.duration / spec.sample_time
+    if samples * n > MAX_SAMPLE_VALUES:
+        raise spec.error("duration", f"{spec.duration:g} s at {spec.sample_time:g} s is {samples:.4g} samples of {n} "
+                                     f"joints, more than the {MAX_SAMPLE_VALUES:.0e} sample values a rollout may keep")
+    if spec.duration / spec.plant.timestep > MAX_PLANT_STEPS:
+        raise spec.error("plant.timestep", f"{spec.duration:g} s in steps of {spec.plant.timestep:g} s is "
+                                           f"{spec.duration / spec.plant.timestep:.4g} plant steps, more than "
+                                           f"{MAX_PLANT_STEPS:.0e}")
+    _law(spec, n)
+    resolve_gains(spec, n, None)
+    if spec.imperfections.saturation:
         missing = [i + 1 for i, link in enumerate(robot.links) if link.effort is None]
         if missing:
             raise spec.error("imperfections.saturation", f"link[{missing[0]}].effort is missing in "
                                                          f"{robot.source.name}")
-        effort = np.array([link.effort for link in robot.links], dtype=float)
     _check_imperfections(spec, robot)
     _check_plant_drives(spec, robot)
-    model = _controller_model(spec, robot)
-    options = PlantOptions(timestep=spec.plant.timestep, integrator=spec.plant.integrator, visual=False,
-                           rotor_inertia=spec.plant.rotor_inertia, joint_friction=spec.plant.joint_friction)
-    return Resolved(spec, robot, reference, periodic_from, task_period, design_period, repetitive, gains, delay,
-                    _nominal_parameters(spec, model or robot), effort, options, model)
+    return _controller_model(spec, robot)
 
 
 DH_FIELDS = ("joint", "a", "alpha", "d", "theta")
@@ -307,7 +365,9 @@ def _trajectory(spec: ExperimentSpec, robot: Robot):
         stretch = 1.0 + mismatch
 
         def fourier(t: np.ndarray) -> Reference:
-            r, rd, rdd = excitation(np.asarray(t) / stretch)
+            chunk = max(1, MAX_BASIS_VALUES // (1 + 2 * excitation.harmonics))  # the basis of a chunk of samples
+            parts = [excitation(np.asarray(t[k:k + chunk]) / stretch) for k in range(0, len(t), chunk)]
+            r, rd, rdd = (np.concatenate([part[i] for part in parts]) for i in range(3))
             return Reference(r, rd / stretch, rdd / stretch**2)
 
         return fourier, excitation.period * stretch, excitation.period, 0.0
@@ -352,20 +412,42 @@ def _excitation(spec: ExperimentSpec, ndof: int):
 
 
 def _csv_reference(spec: ExperimentSpec, ndof: int) -> SampledPeriodicReference:
+    """The CSV reference's periodic spline: a regular file of at most MAX_CSV_BYTES, a header row,
+    then rows t, r_1 .. r_N."""
     path, period = spec.reference.csv, spec.reference.period
     try:
-        table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError) as error:
-        raise spec.error("reference.csv", f"{path}: cannot read a CSV of numbers with a header row ({error})") from None
+        text = read_text(path, MAX_CSV_BYTES)
+    except UnreadableFile as error:
+        raise spec.error("reference.csv", f"{path}: {error.reason}") from None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # an empty file: numpy's "input contained no data"
+            table = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as error:
+        raise spec.error("reference.csv", f"{path}: cannot read a CSV of numbers with a header row "
+                                          f"({shown(str(error))})") from None
     if table.shape[1] != ndof + 1:
         raise spec.error("reference.csv", f"{path}: needs a column t and {ndof} joint columns, has {table.shape[1]}")
+    if not np.isfinite(table).all():
+        raise spec.error("reference.csv", f"{path}: every value must be finite")
     try:
         return SampledPeriodicReference(table[:, 0], table[:, 1:], period)
     except ValueError as error:
         raise spec.error("reference.csv", f"{path}: {error}") from None
 
 
-def _check_limits(spec: ExperimentSpec, robot: Robot, t: np.ndarray, position: np.ndarray) -> None:
+def _check_reference(spec: ExperimentSpec, robot: Robot, t: np.ndarray, reference: Reference) -> None:
+    """r, r', r'' finite, |r| at most MAX_REFERENCE, and r within every joint's limits."""
+    for name, values in zip(("position", "velocity", "acceleration"), reference):
+        bad = np.argwhere(~np.isfinite(values))
+        if bad.size:
+            k, j = bad[0]
+            raise spec.error("reference", f"joint {j + 1}'s {name} is {values[k, j]} at t = {t[k]:g} s")
+    k, j = np.unravel_index(np.argmax(np.abs(reference.position)), reference.position.shape)
+    if abs(reference.position[k, j]) > MAX_REFERENCE:
+        raise spec.error("reference", f"joint {j + 1} reaches {reference.position[k, j]:.4g} at t = {t[k]:g} s, "
+                                      f"beyond {MAX_REFERENCE:g} rad or m")
+    position = reference.position
     for j, link in enumerate(robot.links):
         if link.limits is None:
             continue
@@ -393,13 +475,14 @@ def _per_joint(spec: ExperimentSpec, key: str, value, n: int) -> np.ndarray:
     return np.array(values, dtype=float)
 
 
-def resolve_gains(spec: ExperimentSpec, n: int, delay: float) -> Gains:
+def resolve_gains(spec: ExperimentSpec, n: int, delay: float | None) -> Gains:
     """The per-joint gains of the experiment's controller: the thesis', updated by the design
-    (gains = "design") and by explicit numbers; `delay` is the RC's L [s]."""
+    (gains = "design") and by explicit numbers; `delay` is the RC's L [s] (None: the explicit
+    numbers are checked, the design is not run and the thesis' RC gains stand in for it)."""
     controller = spec.controller
     values = {"ct_kp": THESIS_CT[0], "ct_kd": THESIS_CT[1], "rc_kp": THESIS_GAINS.kp, "rc_kd": THESIS_GAINS.kd,
               "rc_krc": THESIS_GAINS.krc}
-    if controller.gains == "design":
+    if controller.gains == "design" and delay is not None:
         designed = designed_gains(controller.cutoff, delay, spec.sample_time, controller.design, spec)
         values.update(rc_kp=designed.kp, rc_kd=designed.kd, rc_krc=designed.krc)
     values.update(dict(controller.explicit))
@@ -422,37 +505,52 @@ def designed_gains(cutoff: float, delay: float, sample_time: float, options: tup
         raise spec.error("controller.gains", f"design: {error}") from None
 
 
+def design_spec(spec: ExperimentSpec, delay: float):
+    """The wamrc.design.lmi.DesignSpec of the experiment's gains = "design" (its options checked:
+    an ExperimentError naming controller.gains), without solving it."""
+    controller = spec.controller
+    own = loop_as_built(spec) if dict(controller.design).get("method") == "as-built" else None
+    try:
+        return _design_spec(controller.cutoff, delay, spec.sample_time, controller.design, own)
+    except ValueError as error:
+        raise spec.error("controller.gains", f"design: {error}") from None
+
+
 def loop_as_built(spec: ExperimentSpec) -> Implementation:
     """The experiment's sampled loop as the stability check models it
     (wamrc.design.stability.Implementation): its sample time, its actuator delay as latency and
     its velocity (the true one: "exact"; velocity_cutoff = inf: the backward difference; else
     the low-passed difference)."""
-    from wamrc.design.stability import Implementation
-
     cutoff = spec.imperfections.velocity_cutoff
     velocity = "exact" if cutoff is None else "difference" if math.isinf(cutoff) else "filtered"
     return Implementation(latency=spec.imperfections.actuator_delay, velocity=velocity,
                           velocity_cutoff=cutoff if velocity == "filtered" else None, sample_time=spec.sample_time)
 
 
-@lru_cache(maxsize=32)
-def _design(cutoff: float, delay: float, sample_time: float, options: tuple,
-            own: Implementation | None) -> RepetitiveGains:
-    """design_gains (wamrc.design.lmi) for the loop with `options` (beta, state_weight,
+def _design_spec(cutoff: float, delay: float, sample_time: float, options: tuple, own: Implementation | None):
+    """The DesignSpec (wamrc.design.lmi) of the loop with `options` (beta, state_weight,
     input_weight, method, gain_margin). The as-built method certifies REAL_LOOPS (1 kHz and
     500 Hz, one sample of latency, backward-difference velocity) and, unless it is one of them
     or the idealised loop (latency 0, exact velocity: always checked), the experiment's own
     loop as built `own`: the least input weight F whose gains decay at beta and keep the gain
     margin in every one of them (DesignSpec.as_built)."""
-    from wamrc.design.lmi import REAL_LOOPS, DesignSpec, design_gains
-    from wamrc.design.stability import LoopSpec
+    from wamrc.design.lmi import REAL_LOOPS, DesignSpec
 
     settings = dict(options)
     loop = LoopSpec(wc=cutoff, delay=delay, sample_time=sample_time)
     if settings.get("method") == "as-built":
         ideal = own.latency == 0 and own.velocity == "exact"
         settings["implementations"] = REAL_LOOPS + (() if ideal or own in REAL_LOOPS else (own,))
-    return design_gains(DesignSpec(loop=loop, **settings)).gains
+    return DesignSpec(loop=loop, **settings)
+
+
+@lru_cache(maxsize=32)
+def _design(cutoff: float, delay: float, sample_time: float, options: tuple,
+            own: Implementation | None) -> RepetitiveGains:
+    """design_gains (wamrc.design.lmi) of `_design_spec`."""
+    from wamrc.design.lmi import design_gains
+
+    return design_gains(_design_spec(cutoff, delay, sample_time, options, own)).gains
 
 
 def _check_imperfections(spec: ExperimentSpec, robot: Robot) -> None:
@@ -481,8 +579,6 @@ def _check_imperfections(spec: ExperimentSpec, robot: Robot) -> None:
                              f"({spec.plant.timestep:g} s) and below half a sample ({spec.sample_time / 2:g} s)")
     if spec.plant.friction[1] and any(link.transmission is None for link in robot.links):
         raise spec.error("plant.friction", "d1 > 0 needs every link's transmission in the robot file (eq. 169)")
-    if imperfections.payload is not None and not all(math.isfinite(v) for v in imperfections.payload.inertia):
-        raise spec.error("imperfections.payload.inertia", "must be finite")
 
 
 def controller_config(controller: FirmwareController, resolved: Resolved):
@@ -529,14 +625,7 @@ def simulate(resolved: Resolved, *, engine: str = "c", generated: str | Path | N
     """One rollout of the resolved experiment from `initial` = (q0, qd0), by default on the
     reference (q0 = r(0), qd0 = r'(0)). Raises DivergedError if MuJoCo diverges."""
     spec = resolved.spec
-    if engine not in ENGINES:
-        raise ValueError(f"engine: unknown value {engine!r} (expected one of {list(ENGINES)})")
-    if engine == "python":
-        if resolved.spec.imperfections.saturation:
-            raise spec.error("imperfections.saturation", "torque saturation is in the C controller only: "
-                                                         "use engine c")
-        if spec.controller.precision != "double":
-            raise spec.error("controller.precision", "the float build is C: use engine c")
+    check_engine(spec, engine)
     robot = resolved.robot
     plant = Plant(robot, resolved.plant_options)
     if spec.imperfections.payload is not None:
@@ -571,6 +660,18 @@ def simulate(resolved: Resolved, *, engine: str = "c", generated: str | Path | N
                    signals["tau_applied"], resolved.steady_from,
                    np.array([link.effort if link.effort is not None else np.nan for link in robot.links]),
                    reference.acceleration)
+
+
+def check_engine(spec: ExperimentSpec, engine: str) -> None:
+    """What only the C engine has: an ExperimentError if `spec` needs it and `engine` is "python"."""
+    if engine not in ENGINES:
+        raise ValueError(f"engine: unknown value {engine!r} (expected one of {list(ENGINES)})")
+    if engine == "python":
+        if spec.imperfections.saturation:
+            raise spec.error("imperfections.saturation", "torque saturation is in the C controller only: "
+                                                         "use engine c")
+        if spec.controller.precision != "double":
+            raise spec.error("controller.precision", "the float build is C: use engine c")
 
 
 def _python_controller(resolved: Resolved) -> JointSwitch:
@@ -618,8 +719,9 @@ def evaluate(spec: ExperimentSpec, *, engine: str = "c", generated: str | Path |
     try:
         rollout = simulate(resolved, engine=engine, generated=generated)
     except DivergedError as error:
-        return {"e_ss": math.inf, "e_peak": math.inf, "tau_ratio": math.inf, "u_0": math.inf, "feedback": math.inf,
-                "u_hf": math.inf, "bounded": False, "diverged_at": error.time}
+        return {"e_ss": math.inf, "e_peak": math.inf, "e_late": math.inf, "e_peak_late": math.inf,
+                "tau_ratio": math.inf, "u_0": math.inf, "feedback": math.inf, "u_hf": math.inf, "bounded": False,
+                "joint_limit_samples": 0, "diverged_at": error.time}
     return {**rollout.summary(), "diverged_at": math.nan}
 
 
