@@ -287,11 +287,17 @@ def test_defaults_are_the_thesis_and_the_robot_file(wam7_params):
 
 
 def test_a_limit_the_robot_file_does_not_give_is_an_init_error_until_set_or_unlimited():
-    """ur5.toml has no joint velocities: its default velocity_max is NaN (not configured) and init
-    refuses it, naming the field; a value, or NAME_UNLIMITED (inf), is accepted."""
+    """planar2.toml gives no joint velocities, efforts or ranges: their defaults are NaN (not
+    configured). ur5.toml gives them all (3.15 and 3.2 rad/s from its URDF); with its velocity_max unset
+    (NaN) init refuses it, naming the field; a value, or NAME_UNLIMITED (inf), is accepted."""
+    unconfigured = FirmwareController.load("planar2").default_config()
+    for field in ("velocity_max", "effort", "position_min", "position_max"):
+        assert all(np.isnan(getattr(unconfigured, field))), field
     controller = FirmwareController.load("ur5")
     config = controller.default_config()
-    assert all(np.isnan(config.velocity_max))
+    assert list(config.velocity_max) == [3.15] * 3 + [3.2] * 3
+    controller.init(config)
+    config.velocity_max[:] = [np.nan] * 6
     with pytest.raises(ControllerError, match="velocity_max must be positive; NaN means not configured") as error:
         controller.init(config)
     assert error.value.code == ERROR_CODES["EVELOCITY"]
