@@ -50,7 +50,7 @@ def scratch_copy(destination: Path) -> Path:
 
 
 def _environment(path: Path) -> dict[str, str]:
-    environment = dict(os.environ, PYTHONPATH=str(path), PYTHONDONTWRITEBYTECODE="1")
+    environment = dict(os.environ, PYTHONPATH=str(path))
     environment.pop("PYTEST_XDIST_AUTO_NUM_WORKERS", None)
     return environment
 
@@ -74,6 +74,9 @@ def run_python(target: Target, copy: Path, only: str | None) -> list[dict]:
     lines = ["", "[tool.mutmut]"] + [f"{key} = {json.dumps(value)}" for key, value in config.items()]
     with (copy / "pyproject.toml").open("a") as file:
         file.write("\n".join(lines) + "\n")
+    # made before mutmut starts: a PYTHONPATH folder missing at start-up stays unsearched (the
+    # import system caches its absence), and the tests would import the installed packages
+    (copy / "mutants" / "src").mkdir(parents=True)
     environment = _environment(copy / "mutants" / "src")
     command = [sys.executable, "-P", "-m", "mutmut", "run", "--max-children", "1", *([only] if only else [])]
     subprocess.run(command, cwd=copy, env=environment, check=False)

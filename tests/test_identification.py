@@ -90,9 +90,10 @@ def write_log(path: Path, t, q, tau, qd) -> Path:
 
 
 def run_identify(capsys, *arguments: str) -> tuple[int, str, str]:
-    """`python -m wamrc identify ARGUMENTS` in this process: (status, stdout, stderr)."""
+    """`python -m wamrc identify ARGUMENTS --torque sampled` (the synthetic torque is MuJoCo's
+    inverse dynamics at the samples, not a held command) in this process: (status, stdout, stderr)."""
     try:
-        status = wamrc_main(["identify", *map(str, arguments)])
+        status = wamrc_main(["identify", *map(str, arguments), "--torque", "sampled"])
     except SystemExit as exit_:
         status = exit_.code
     captured = capsys.readouterr()
@@ -181,9 +182,9 @@ def test_noisy_data_estimates_within_their_deviations_and_predict_held_out_torqu
     # the held-out prediction of the written file, computed here from its own parameters
     written = load(out)
     assert written.warnings == ()
-    identification = identify(model, read_log(data))
+    identification = identify(model, read_log(data), torque="sampled")
     held = read_log(heldout)
-    validation = regression(model, held, DEFAULT_CUTOFF)
+    validation = regression(model, held, DEFAULT_CUTOFF, "sampled")
     beta_file = model.base.values(parameter_values(written, True))
     residual = validation.torque - validation.regressor @ beta_file
     relative = np.sqrt(np.mean(residual ** 2, axis=0) / np.mean(validation.torque ** 2, axis=0))
@@ -265,7 +266,7 @@ def test_the_estimate_does_not_depend_on_rounding(model, clean):
     """A relative perturbation of 1e-15 of the torque (rounding level) moves the LS estimate by
     rounding-level amounts only, and the SDP estimate stays consistent: the result does not
     depend on BLAS's summation order."""
-    data = regression(model, read_log(clean["path"]), DEFAULT_CUTOFF)
+    data = regression(model, read_log(clean["path"]), DEFAULT_CUTOFF, "sampled")
     rng = np.random.default_rng(6)
     first = estimate(data.regressor, data.torque)
     second = estimate(data.regressor, data.torque * (1.0 + 1e-15 * rng.normal(size=data.torque.shape)))
@@ -385,7 +386,7 @@ def test_a_missing_log_and_a_bad_robot_file(folder, capsys):
 def test_sixty_seconds_of_noisy_data(folder, truth, model):
     """The benchmark's case (60 s at 1 kHz, quantised q, torque noise): the same accuracy."""
     data = write_log(folder / "sixty.csv", *noisy(load(truth), seed=7, duration=60.0))
-    identification = identify(model, read_log(data))
+    identification = identify(model, read_log(data), torque="sampled")
     z = (identification.ls.beta - beta_true(truth)) / identification.ls.sigma
     assert np.mean(np.abs(z) <= 3.0) >= 0.9
     assert inconsistent_links(identification.pi, 7) == []

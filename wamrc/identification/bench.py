@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
         path = write_log(Path(scratch) / "run.csv", t, np.round(q / step) * step,
                          tau + rng.normal(size=tau.shape) * TORQUE_NOISE * effort)
         read_seconds, log = best(lambda: read_log(path), args.repeat)
-    ls_seconds, ls = best(lambda: estimate(*_arrays(regression(model, log, DEFAULT_CUTOFF))), args.repeat)
+    ls_seconds, ls = best(lambda: estimate(*_arrays(regression(model, log, DEFAULT_CUTOFF, "sampled"))), args.repeat)
     sdp_seconds, _ = best(lambda: consistent_estimate(model.base.matrix, ls.beta, ls.information, model.nominal,
                                                       robot.ndof), args.repeat)
     print(f"{robot.name}: {log.samples} samples x {robot.ndof} joints x {model.base.count} base parameters "

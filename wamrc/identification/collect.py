@@ -3,7 +3,10 @@
 
 The arm tracks the excitation (wamrc.identification.excitation) in the experiment runner's
 closed loop (wamrc.experiments.runner: the shipped C computed-torque controller, eq. 128, at
-1 kHz, the MuJoCo plant stepped every 100 us), with the runner's
+1 kHz, the MuJoCo plant stepped every 100 us with MuJoCo's RK4, PLANT_INTEGRATOR: the experiments'
+semi-implicit Euler treats the joint damping implicitly and lags the velocity by a step, which
+puts a bias of about 1e-4 of the torque between the logged torque and the logged motion; RK4's
+is below 1e-12), with the runner's
 imperfections (quantised encoders, noise, the controller's description D0-D3 or its own model
 file) and the plant's drive model from the robot file (rotor inertia as joint armature, viscous
 and Coulomb friction; wamrc.plant.mjcf.PlantOptions: on by default where the file gives them).
@@ -22,8 +25,9 @@ RUN.csv, the format the estimation reads:
 comma-separated, one header row naming the columns exactly so, t [s] uniformly sampled and
 strictly increasing (t_k = k Ts), q [rad] (m for a prismatic joint) the MEASURED joint
 position (quantised to 2 pi / (counts R_j), plus position noise if asked), tau [N m] the
-measured joint torque: the torque the drive applied at the joint (which includes what the rotor
-inertia and friction take) plus white torque noise N(0, torque_noise_j^2) drawn from the seed
+measured joint torque: the torque the drive applied at the joint over [t_k, t_k + Ts) (the
+controller's command, held; which includes what the rotor inertia and friction take; `identify`
+models it as held, wamrc.identification.filtering.TORQUES) plus white torque noise N(0, torque_noise_j^2) drawn from the seed
 (its own stream, independent of the runner's, numpy.random.SeedSequence(seed).spawn), and, with
 --velocities, qd [rad/s] the velocity the controller was given. The file is written by
 wamrc.identification.log.write_log (every number as Python's repr, which reads back exactly),
@@ -55,6 +59,8 @@ from wamrc.plant.simulator import PlantError
 
 DEFAULT_PERIODS = 6
 DEFAULT_ENCODER_COUNTS = 4096
+PLANT_INTEGRATOR = "RK4"
+"""MuJoCo's integrator for the collected data (module docstring)."""
 DEFAULT_GAINS = (2500.0, 100.0)
 """KP [1/s^2], KD [1/s] of the collection's computed torque (module docstring)."""
 
@@ -97,7 +103,7 @@ def experiment(robot: Robot, excitation: Path, periods: int, encoder_counts: int
         name=f"collect_{robot.name}", robot=str(robot.source), reference=ReferenceSpec(excitation=excitation),
         controller=ControllerSpec(law="ct", gains="explicit", explicit=(("ct_kp", gains[0]), ("ct_kd", gains[1])),
                                   model=model, drives=controller_drives),
-        plant=PlantSpec(rotor_inertia=rotor_inertia, joint_friction=joint_friction),
+        plant=PlantSpec(integrator=PLANT_INTEGRATOR, rotor_inertia=rotor_inertia, joint_friction=joint_friction),
         imperfections=Imperfections(encoder_counts=encoder_counts, velocity_cutoff=velocity_cutoff,
                                     position_noise=position_noise, description=description, seed=seed),
         duration=periods * period, log=True)

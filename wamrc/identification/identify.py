@@ -35,7 +35,7 @@ from wamrc.dynamics.compiled import CompiledDynamics
 from wamrc.dynamics.generated import GeneratedCodeError, find_generated
 from wamrc.identification.consistent import (PRIOR_WEIGHT, ConsistencyError, completed_standard,
                                              consistent_estimate, inconsistent_links)
-from wamrc.identification.filtering import DEFAULT_CUTOFF, ORDER, SAVGOL_ORDER, Filtering
+from wamrc.identification.filtering import DEFAULT_CUTOFF, ORDER, SAVGOL_ORDER, TORQUES, Filtering
 from wamrc.identification.least_squares import WEIGHTINGS, Estimate, ExcitationError, estimate
 from wamrc.identification.log import Log, LogError, read_log
 from wamrc.identification.robot_file import identified_text, load_robot, write_atomically
@@ -78,6 +78,7 @@ class Regression:
     filtering: Filtering
     regressor: np.ndarray
     torque: np.ndarray
+    sampling: str = "held"  # filtering.TORQUES
 
 
 @dataclass(frozen=True)
@@ -104,8 +105,9 @@ class Identification:
         return np.sqrt(np.mean(residual ** 2, axis=0) / np.mean(data.torque ** 2, axis=0))
 
 
-def regression(model: Model, log: Log, cutoff: float) -> Regression:
-    """The filtered, decimated regressor and torque of `log` (filtering module docstring)."""
+def regression(model: Model, log: Log, cutoff: float, torque: str = "held") -> Regression:
+    """The filtered, decimated regressor and torque of `log`, whose torque is `torque` ("held"
+    over each sample interval or "sampled", filtering.TORQUES; filtering module docstring)."""
     try:
         filtering = Filtering(cutoff, 1.0 / log.interval)
     except ValueError as error:
@@ -117,21 +119,22 @@ def regression(model: Model, log: Log, cutoff: float) -> Regression:
             f"{model.base.count} base parameters at a cut-off of {cutoff:g} Hz: at least {needed} "
             f"({needed * log.interval:.3g} s: {filtering.trim} trimmed at either end, then more than one "
             f"decimated sample in {filtering.decimation} per base parameter)")
-    q, qd, qdd = filtering.states(log.q, log.qd)
+    q, qd, qdd, tau = filtering.rows(log.q, log.qd, log.tau, torque)
     full = model.dynamics.base_regressor(q, qd, qdd, threads=THREADS)
     kept = filtering.kept(log.samples)
     flat = full.reshape(log.samples, -1)
     regressor = filtering.low_pass(flat)[kept].reshape(len(kept), *full.shape[1:])
-    return Regression(log, filtering, regressor, filtering.low_pass(log.tau)[kept])
+    return Regression(log, filtering, regressor, filtering.low_pass(tau)[kept], torque)
 
 
 def identify(model: Model, log: Log, cutoff: float = DEFAULT_CUTOFF, weighting: str = "wls",
-             prior_weight: float = PRIOR_WEIGHT) -> Identification:
-    """Steps 1-3 of the module docstring; raises IdentificationError naming the bad input."""
+             prior_weight: float = PRIOR_WEIGHT, torque: str = "held") -> Identification:
+    """Steps 1-3 of the module docstring (`torque`: how the log's torque was sampled,
+    filtering.TORQUES); raises IdentificationError naming the bad input."""
     _check_joints(model.robot, log)
     seconds = {}
     start = time.perf_counter()
-    data = regression(model, log, cutoff)
+    data = regression(model, log, cutoff, torque)
     try:
         ls = estimate(data.regressor, data.torque, weighting)
     except ExcitationError as error:
@@ -183,8 +186,10 @@ def header(identification: Identification) -> list[str]:
         f"({log.samples * log.interval:.6g} s), qd {'measured' if log.qd is not None else 'from q'}.",
         f"Filtering: Butterworth order {ORDER}, zero-phase (forward-backward), cut-off {filtering.cutoff:g} Hz, on q"
         f"{', qd' if log.qd is not None else ''} and, in parallel, on tau and every regressor column;",
-        f"Savitzky-Golay derivatives (degree {SAVGOL_ORDER}, window {2 * filtering.half_window + 1}); "
-        f"decimation 1:{filtering.decimation}; {filtering.trim} samples trimmed at either end; "
+        (f"Savitzky-Golay derivatives (degree {SAVGOL_ORDER}, window {2 * filtering.half_window + 1}); "
+         if data.sampling == "sampled" else
+         "torque held over each sample: rows averaged over two intervals from q (sampled-data model); ")
+        + f"decimation 1:{filtering.decimation}; {filtering.trim} samples trimmed at either end; "
         f"{data.torque.shape[0]} samples used.",
         f"Least squares: {ls.weighting.upper()} on {model.base.count} base parameters "
         f"(per-joint noise sigma [N m]: {', '.join(f'{s:.3g}' for s in ls.joint_sigma)}).",
@@ -208,6 +213,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--name", default=None, help="the identified robot's name (default: ROBOT's name + _id)")
     parser.add_argument("--cutoff", type=float, default=DEFAULT_CUTOFF, metavar="HZ",
                         help="low-pass cut-off of q, qd, tau and the regressor (default %(default)s Hz)")
+    parser.add_argument("--torque", choices=TORQUES, default="held",
+                        help="the log's torque: held over each sample interval (a controller's command, what collect "
+                             "logs; default) or sampled (an instantaneous measurement)")
     parser.add_argument("--weighting", choices=WEIGHTINGS, default="wls",
                         help="least squares weighted per joint by its noise variance (wls, default) or ordinary (ols)")
     parser.add_argument("--prior-weight", type=float, default=PRIOR_WEIGHT, metavar="LAMBDA",
@@ -279,6 +287,6 @@ def _run(args: argparse.Namespace) -> tuple[Identification, dict]:
         if isinstance(error, (GeneratedCodeError, RobotFileError)):
             raise
         raise IdentificationError(f"--generated: {error}") from None
-    identification = identify(model, log, args.cutoff, args.weighting, args.prior_weight)
-    validation = regression(model, validation_log, args.cutoff) if validation_log is not None else None
+    identification = identify(model, log, args.cutoff, args.weighting, args.prior_weight, args.torque)
+    validation = regression(model, validation_log, args.cutoff, args.torque) if validation_log is not None else None
     return identification, {"name": name, "validation": validation, "truth": truth}
