@@ -34,7 +34,7 @@ from wamrc.identification.excitation import design
 from wamrc.identification.filtering import DEFAULT_CUTOFF
 from wamrc.identification.identify import Model, identify, regression
 from wamrc.identification.least_squares import estimate
-from wamrc.identification.log import read_log
+from wamrc.identification.log import Log, read_log
 from wamrc.identification.robot_file import FILES_DIR, link_inertia
 
 NOMINAL = FILES_DIR / "wam7_friction.toml"
@@ -133,3 +133,109 @@ def test_noise_free_collected_data_give_the_true_torque(velocities, folder, trut
     # the held torque read as instantaneous (the old model) is biased by about pi f Ts
     instantaneous = regression(model, log, DEFAULT_CUTOFF, "sampled")
     assert identification.relative_residual(reference, instantaneous).max() > 100 * NOISE_FREE
+
+
+TORQUE_NOISE = 0.005  # standard deviation, fraction of each joint's continuous torque (effort)
+
+
+@pytest.fixture(scope="module")
+def motion(truth, excitation):
+    """The truth tracking the excitation with the WAM's 4096-count encoders (q quantised), the
+    torque noise-free: the noisy logs below add seeded torque noise to it."""
+    return collected(truth, excitation, encoder_counts=4096)
+
+
+def noisy_log(motion, truth: Path, seed: int) -> Log:
+    effort = np.array([link.effort for link in load(truth).links])
+    noise = TORQUE_NOISE * effort * np.random.default_rng(seed).standard_normal(motion.tau.shape)
+    return Log(Path(f"noisy_{seed}.csv"), "", motion.rollout.time, motion.q, motion.tau + noise, None)
+
+
+def coverage(motion, truth: Path, model: Model, seeds: range) -> np.ndarray:
+    """(beta_ls - beta_true) / sigma_ls of every base parameter, one row per noise seed."""
+    reference = beta_true(model, truth)
+    rows = []
+    for seed in seeds:
+        data = regression(model, noisy_log(motion, truth, seed), DEFAULT_CUTOFF)
+        ls = estimate(data.regressor, data.torque)
+        rows.append((ls.beta - reference) / ls.sigma)
+    return np.array(rows)
+
+
+def assert_calibrated(z: np.ndarray) -> None:
+    """3 sigma covers >= 99 % of the errors, and the sigmas are not inflated either: the errors'
+    spread in sigmas is 1 within the sampling scatter and the correlation left by the filter."""
+    inside, spread = float(np.mean(np.abs(z) <= 3.0)), float(z.std())
+    print(f"{z.size} errors: {inside:.2%} within 3 sigma, largest {np.abs(z).max():.2f} sigma, spread {spread:.3f}")
+    assert inside >= 0.99
+    assert 0.8 <= spread <= 1.25
+
+
+def test_the_standard_deviations_cover_the_truth(motion, truth, model):
+    """Six torque-noise seeds on the encoders' quantised motion (the slow test: forty)."""
+    assert_calibrated(coverage(motion, truth, model, range(6)))
+
+
+@pytest.mark.slow
+def test_the_standard_deviations_cover_the_truth_over_forty_seeds(motion, truth, model):
+    assert_calibrated(coverage(motion, truth, model, range(100, 140)))
+
+
+def unconstrained_optimum(matrix: np.ndarray, beta: np.ndarray, information: np.ndarray, nominal: np.ndarray,
+                          ndof: int, prior_weight: float) -> np.ndarray:
+    """The minimiser of the consistent estimate's objective (wamrc.identification.consistent)
+    without its constraints, by the normal equations here: the objective is quadratic,
+    ||R (K pi - beta)||^2 + lambda sum_i ||J0_i^-1/2 (J_i - J0_i) J0_i^-1/2||_F^2 / 2."""
+    count = matrix.shape[1]
+    rows, targets = [information @ matrix], [information @ beta]
+    basis = [pseudo_inertia(row) for row in np.eye(PARAMETERS_PER_LINK)]
+    for i in range(ndof):
+        block = slice(PARAMETERS_PER_LINK * i, PARAMETERS_PER_LINK * (i + 1))
+        j0 = pseudo_inertia(nominal[block])
+        values, vectors = np.linalg.eigh(j0)
+        whitening = vectors @ np.diag(values ** -0.5) @ vectors.T
+        linear = np.zeros((16, count))
+        linear[:, block] = np.column_stack([(whitening @ b @ whitening).ravel() for b in basis])
+        scale = np.sqrt(prior_weight / 2.0)
+        rows.append(scale * linear)
+        targets.append(scale * (whitening @ j0 @ whitening).ravel())
+    return np.linalg.lstsq(np.vstack(rows), np.concatenate(targets), rcond=None)[0]
+
+
+def test_the_semidefinite_constraint_is_what_makes_the_estimate_consistent(motion, truth, model):
+    """Noisy data and a weak prior (lambda = 1e-4): the least-squares estimate (completed with
+    the nominal parameters) and the optimum of the SDP's objective without its constraints are
+    both physically inconsistent; the SDP's estimate is consistent, with the constraint active
+    (some link's pseudo-inertia at the margin), and its objective is no lower than the
+    unconstrained optimum's."""
+    data = regression(model, noisy_log(motion, truth, 7), DEFAULT_CUTOFF)
+    ls = estimate(data.regressor, data.torque)
+    weight = 1e-4
+    matrix, nominal = model.base.matrix, model.nominal
+    free = unconstrained_optimum(matrix, ls.beta, ls.information, nominal, 7, weight)
+    from wamrc.identification.consistent import completed_standard
+    assert inconsistent_links(completed_standard(matrix, ls.beta, nominal), 7)
+    assert inconsistent_links(free, 7), "the prior alone keeps this estimate consistent: no test of the constraint"
+    pi = consistent_estimate(matrix, ls.beta, ls.information, nominal, 7, weight)
+    assert inconsistent_links(pi, 7) == []
+    smallest = []
+    for i in range(7):
+        block = slice(PARAMETERS_PER_LINK * i, PARAMETERS_PER_LINK * (i + 1))
+        j0 = pseudo_inertia(nominal[block])
+        values, vectors = np.linalg.eigh(j0)
+        whitening = vectors @ np.diag(values ** -0.5) @ vectors.T
+        smallest.append(np.linalg.eigvalsh(whitening @ pseudo_inertia(pi[block]) @ whitening)[0])
+    print(f"J0^-1/2 J J0^-1/2 smallest eigenvalue per link: {np.array2string(np.array(smallest), precision=3)}")
+    assert min(smallest) == pytest.approx(MARGIN, rel=1e-2, abs=1e-6)  # the constraint J >= MARGIN J0 is active
+
+    def objective(x: np.ndarray) -> float:
+        value = float(np.sum((ls.information @ (matrix @ x - ls.beta)) ** 2))
+        for i in range(7):
+            block = slice(PARAMETERS_PER_LINK * i, PARAMETERS_PER_LINK * (i + 1))
+            j0 = pseudo_inertia(nominal[block])
+            values, vectors = np.linalg.eigh(j0)
+            whitening = vectors @ np.diag(values ** -0.5) @ vectors.T
+            value += weight * 0.5 * float(np.sum((whitening @ (pseudo_inertia(x[block]) - j0) @ whitening) ** 2))
+        return value
+
+    assert objective(pi) >= objective(free) * (1.0 - 1e-9)
