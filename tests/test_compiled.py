@@ -145,11 +145,22 @@ def test_bad_inputs_get_clear_errors(wam):
 
 def test_extreme_finite_values_are_accepted(wam):
     """The finiteness check looks at exponent bits: the largest, subnormal and signed-zero
-    values pass (the results may overflow; that is the arithmetic's business)."""
+    values pass and are computed with (the results of the largest may overflow; that is the
+    arithmetic's business); subnormal and zero velocities and accelerations give the gravity
+    torque at rest (their products underflow to zero; the two functions' operation orders
+    differ, so to rounding)."""
     tiny, huge = np.nextafter(0.0, 1.0), np.finfo(float).max
+    at_rest = wam.gravity(np.zeros(7))
     for value in (huge, -huge, tiny, -tiny, -0.0):
-        wam.inverse_dynamics(np.zeros(7), np.full(7, value), np.full(7, value))
-        wam.inverse_dynamics(np.zeros((2, 7)), np.full((2, 7), value), np.zeros(7))
+        single = wam.inverse_dynamics(np.zeros(7), np.full(7, value), np.full(7, value))
+        batch = wam.inverse_dynamics(np.zeros((2, 7)), np.full((2, 7), value), np.zeros(7))
+        assert single.shape == (7,) and batch.shape == (2, 7)
+        if abs(value) < 1.0:
+            scale = 1e-14 * np.abs(at_rest).max()
+            np.testing.assert_allclose(single, at_rest, rtol=0, atol=scale)
+            np.testing.assert_allclose(batch, np.stack([at_rest, at_rest]), rtol=0, atol=scale)
+        else:
+            assert not np.array_equal(single, at_rest)  # the huge value was used, not dropped
 
 
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])

@@ -125,3 +125,24 @@ def test_frequency_responses_of_eqs_136_137_139():
     low = 1e-6
     np.testing.assert_allclose(frequency_response([low], period, cutoff),
                                [1.0 / (1j * low * (period + 1.0 / cutoff))], rtol=1e-5)
+
+
+def test_repetitive_gains_kbar_round_trip_scaling_and_parts():
+    """eq. 144 Kbar = [KP - Krc, KD, Krc] and its inverse (after eq. 167), on the thesis' gains
+    worked by hand: Kbar = (-11280, -303, 2380); the PD part (Krc = 0) keeps Kbar1, Kbar2, so
+    KP = -11280; the CT stiffness is (11280, 303); scaling multiplies every gain."""
+    assert THESIS_GAINS.kbar == (-11280.0, -303.0, 2380.0)
+    assert RepetitiveGains.from_kbar((-11280.0, -303.0, 2380.0)) == THESIS_GAINS
+    assert THESIS_GAINS.pd_part() == RepetitiveGains(kp=-11280.0, kd=-303.0, krc=0.0)
+    assert THESIS_GAINS.stiffness() == (11280.0, 303.0)
+    assert THESIS_GAINS.scaled(0.5) == RepetitiveGains(kp=-4450.0, kd=-151.5, krc=1190.0)
+    gains = RepetitiveGains(kp=-3.0, kd=-5.0, krc=7.0)
+    assert RepetitiveGains.from_kbar(gains.kbar) == gains and gains.scaled(2.0).kbar == (-20.0, -10.0, 14.0)
+
+
+@pytest.mark.parametrize("kp, kd", [(0.0, 16.0), (64.0, 0.0), (-1.0, 16.0), ((64.0, 0.0), 16.0)])
+def test_ct_refuses_a_zero_or_negative_gain(kp, kd):
+    """KP, KD > 0 (eq. 124): a zero KP leaves e'' + KD e' = 0, no position feedback at all."""
+    with pytest.raises(ValueError, match="KP and KD must be positive"):
+        ComputedTorque(kp=kp, kd=kd)
+    assert ComputedTorque(kp=1e-9, kd=1e-9).kp == 1e-9
