@@ -22,7 +22,7 @@ TARGETS: dict[str, Target] = {
     "identification": Target(
         python_files=("wamrc/identification/least_squares.py", "wamrc/identification/consistent.py",
                       "wamrc/identification/filtering.py"),
-        tests=("tests/test_estimation.py",)),
+        tests=("tests/test_estimation.py", "tests/test_identification.py")),
     "control": Target(
         python_files=("wamrc/control/computed_torque.py", "wamrc/control/repetitive.py", "wamrc/control/gains.py"),
         tests=("tests/test_controllers.py",)),
