@@ -29,7 +29,8 @@ from gen.base_parameters import base_parameters
 from gen.drives import parameter_values
 from gen.robot import PARAMETERS_PER_LINK, load
 from wamrc.identification.collect import collect, experiment
-from wamrc.identification.consistent import MARGIN, consistent_estimate, inconsistent_links, pseudo_inertia
+from wamrc.identification.consistent import (MARGIN, completed_standard, consistent_estimate, inconsistent_links,
+                                             pseudo_inertia)
 from wamrc.identification.excitation import design
 from wamrc.identification.filtering import DEFAULT_CUTOFF
 from wamrc.identification.identify import Model, identify, regression
@@ -181,6 +182,12 @@ def test_the_standard_deviations_cover_the_truth_over_forty_seeds(motion, truth,
     assert_calibrated(coverage(motion, truth, model, range(100, 140)))
 
 
+def inverse_root(matrix: np.ndarray) -> np.ndarray:
+    """matrix^-1/2 of a symmetric positive definite matrix."""
+    values, vectors = np.linalg.eigh(matrix)
+    return vectors @ np.diag(values ** -0.5) @ vectors.T
+
+
 def unconstrained_optimum(matrix: np.ndarray, beta: np.ndarray, information: np.ndarray, nominal: np.ndarray,
                           ndof: int, prior_weight: float) -> np.ndarray:
     """The minimiser of the consistent estimate's objective (wamrc.identification.consistent)
@@ -192,8 +199,7 @@ def unconstrained_optimum(matrix: np.ndarray, beta: np.ndarray, information: np.
     for i in range(ndof):
         block = slice(PARAMETERS_PER_LINK * i, PARAMETERS_PER_LINK * (i + 1))
         j0 = pseudo_inertia(nominal[block])
-        values, vectors = np.linalg.eigh(j0)
-        whitening = vectors @ np.diag(values ** -0.5) @ vectors.T
+        whitening = inverse_root(j0)
         linear = np.zeros((16, count))
         linear[:, block] = np.column_stack([(whitening @ b @ whitening).ravel() for b in basis])
         scale = np.sqrt(prior_weight / 2.0)
@@ -213,7 +219,6 @@ def test_the_semidefinite_constraint_is_what_makes_the_estimate_consistent(motio
     weight = 1e-4
     matrix, nominal = model.base.matrix, model.nominal
     free = unconstrained_optimum(matrix, ls.beta, ls.information, nominal, 7, weight)
-    from wamrc.identification.consistent import completed_standard
     assert inconsistent_links(completed_standard(matrix, ls.beta, nominal), 7)
     assert inconsistent_links(free, 7), "the prior alone keeps this estimate consistent: no test of the constraint"
     pi = consistent_estimate(matrix, ls.beta, ls.information, nominal, 7, weight)
@@ -222,8 +227,7 @@ def test_the_semidefinite_constraint_is_what_makes_the_estimate_consistent(motio
     for i in range(7):
         block = slice(PARAMETERS_PER_LINK * i, PARAMETERS_PER_LINK * (i + 1))
         j0 = pseudo_inertia(nominal[block])
-        values, vectors = np.linalg.eigh(j0)
-        whitening = vectors @ np.diag(values ** -0.5) @ vectors.T
+        whitening = inverse_root(j0)
         smallest.append(np.linalg.eigvalsh(whitening @ pseudo_inertia(pi[block]) @ whitening)[0])
     print(f"J0^-1/2 J J0^-1/2 smallest eigenvalue per link: {np.array2string(np.array(smallest), precision=3)}")
     assert min(smallest) == pytest.approx(MARGIN, rel=1e-2, abs=1e-6)  # the constraint J >= MARGIN J0 is active
@@ -233,8 +237,7 @@ def test_the_semidefinite_constraint_is_what_makes_the_estimate_consistent(motio
         for i in range(7):
             block = slice(PARAMETERS_PER_LINK * i, PARAMETERS_PER_LINK * (i + 1))
             j0 = pseudo_inertia(nominal[block])
-            values, vectors = np.linalg.eigh(j0)
-            whitening = vectors @ np.diag(values ** -0.5) @ vectors.T
+            whitening = inverse_root(j0)
             value += weight * 0.5 * float(np.sum((whitening @ (pseudo_inertia(x[block]) - j0) @ whitening) ** 2))
         return value
 
