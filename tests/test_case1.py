@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from figure_check import Drawn, curves
 
 from wamrc.experiments import case1
 
@@ -145,8 +146,49 @@ def test_reports_and_figures(runs, tmp_path):
     first = next(line for line in swapped if (line["d0"], line["d1"], line["quantity"]) ==
                  ("0", "0.01", "e"))
     assert round(float(first["ours"]), 4) == 0.0034 and first["thesis"] == "0.0054"
-    for path in case1.figures(tmp_path, runs["RC"], runs["CT"]):
-        assert path.stat().st_size > 20_000 and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+
+def test_figures_show_the_runs_and_the_corrected_peak(runs, tmp_path, monkeypatch):
+    """Figs. 9-11 plot the runs' own q, r, e and u of the figure row (0-60 s and the zoom), each
+    PNG the figure's; Fig. 6's magnitudes are 20 log10 |1 / (1 - e^(-j w L) F)| computed here,
+    and the delay correction (eq. 139) is what it claims: the corrected element's first
+    resonance sits at 1 / L_Ref = 1 Hz (to the plot's 0.0012 Hz grid), the uncorrected filtered
+    one's below it (at 1 / (L + 1 / wc))."""
+    drawn = Drawn(monkeypatch, case1)
+    rc, ct = runs["RC"], runs["CT"]
+    paths = case1.figures(tmp_path, rc, ct)
+    assert [path.name for path in paths] == ["fig6_repetitive_bode.png", "fig9_position.png", "fig10_error.png",
+                                              "fig11_control.png"]
+    i, j = rc.rows.index(case1.FIGURE_ROW), ct.rows.index(case1.FIGURE_ROW)
+    expected = {"fig9_position.png": {"RC": rc.q[:, i], "CT": ct.q[:, j], "reference": rc.r},
+                "fig10_error.png": {"RC": rc.e[:, i], "CT": ct.e[:, j]},
+                "fig11_control.png": {"RC": rc.u[:, i], "CT": ct.u[:, j]}}
+    for name, signals in expected.items():
+        full, zoom = drawn[name].axes[:2]
+        drawn_full, drawn_zoom = curves(full), curves(zoom)
+        assert set(drawn_full) == set(drawn_zoom) == set(signals), name
+        for label, values in signals.items():
+            np.testing.assert_array_equal(drawn_full[label][0], rc.t)
+            np.testing.assert_array_equal(drawn_full[label][1], values)
+            window = drawn_zoom[label][0]
+            assert window[0] >= 57.0 - 1e-9 and window[-1] <= 60.0 + 1e-9 and len(window) > 100
+            np.testing.assert_array_equal(drawn_zoom[label][1], values[np.isin(rc.t, window)])
+    magnitude = curves(drawn["fig6_repetitive_bode.png"].axes[0])
+    period, cutoff = 1.0, 8.0 * math.pi
+    peaks = {}
+    for label, (hertz, decibels) in magnitude.items():
+        s = 2j * np.pi * hertz
+        # eq. 139 solved here: the filter's phase lag atan(w0 / wc) taken off the delay at w0 = 2 pi / L
+        delay = (2.0 * math.pi - math.atan(2.0 * math.pi / cutoff)) / (2.0 * math.pi) if label.startswith(
+            "corrected") else period
+        element = np.exp(-s * delay) * (1.0 if label.startswith("ideal") else cutoff / (s + cutoff))
+        np.testing.assert_allclose(decibels, 20.0 * np.log10(np.abs(1.0 / (1.0 - element))), rtol=1e-12, atol=1e-12)
+        first = hertz < 1.5
+        peaks[label.split(" ")[0]] = hertz[first][np.argmax(decibels[first])]
+    step = hertz[1] - hertz[0]
+    assert abs(peaks["corrected"] - 1.0 / period) <= step
+    assert peaks["filtered"] == pytest.approx(1.0 / (period + 1.0 / cutoff), abs=0.01)
 
 
 def test_cli_options():

@@ -12,7 +12,9 @@ excitation in the closed loop, the torque the controller's held command.
   program's constraint, not its prior, is what makes the estimate consistent;
 - the standard deviations: over a Monte Carlo of torque-noise seeds, |error| <= 3 sigma for at
   least 99 % of the base parameters (slow: 40 seeds; default: 6);
-- rounding-level perturbations of the data move nothing but rounding.
+- the excitation's default margin keeps the arm off its joint limits, with half the margin to
+  spare, when the controller's model is 30 % wrong about every mass (this arm, and every link
+  30 % heavier or lighter, with the payload).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from gen.robot import PARAMETERS_PER_LINK, load
 from wamrc.identification.collect import collect, experiment
 from wamrc.identification.consistent import (MARGIN, completed_standard, consistent_estimate, inconsistent_links,
                                              pseudo_inertia)
-from wamrc.identification.excitation import design
+from wamrc.identification.excitation import DEFAULT_MARGIN, design
 from wamrc.identification.filtering import DEFAULT_CUTOFF
 from wamrc.identification.identify import Model, identify, regression
 from wamrc.identification.least_squares import estimate
@@ -43,13 +45,14 @@ NOISE_FREE = 1e-6
 PAYLOAD = (0.25, (0.01, -0.01, 0.03))  # kg, COM in frame 7 [m] (a point mass)
 
 
-def perturbed_truth(folder: Path, seed: int = 26) -> Path:
-    """The module docstring's true arm, written as a robot file."""
+def perturbed_truth(folder: Path, seed: int = 26, masses: float | None = None) -> Path:
+    """The module docstring's true arm, written as a robot file (`masses`: every link's mass and
+    inertia scaled by that factor instead of a random one)."""
     rng = np.random.default_rng(seed)
     data = tomllib.loads(NOMINAL.read_text())
     data["name"] = "wam7_perturbed"
     for link in data["link"]:
-        factor = 1.0 + rng.uniform(-0.3, 0.3)
+        factor = 1.0 + rng.uniform(-0.3, 0.3) if masses is None else masses
         link["mass"] *= factor
         link["inertia"] = [value * factor for value in link["inertia"]]
         link["com"] = [value + rng.uniform(-0.02, 0.02) for value in link["com"]]
@@ -71,7 +74,7 @@ def perturbed_truth(folder: Path, seed: int = 26) -> Path:
                 about_origin[1, 2], about_origin[2, 2]]
     total, com_all, tensor = link_inertia(np.array(standard))
     last["mass"], last["com"], last["inertia"] = float(total), [float(v) for v in com_all], [float(v) for v in tensor]
-    path = folder / "wam7_perturbed.toml"
+    path = folder / f"wam7_perturbed_{seed}_{masses}.toml"
     path.write_text(tomli_w.dumps(data))
     return path
 
@@ -242,3 +245,27 @@ def test_the_semidefinite_constraint_is_what_makes_the_estimate_consistent(motio
         return value
 
     assert objective(pi) >= objective(free) * (1.0 - 1e-9)
+
+
+DEFAULT_EXCITATION = Path(__file__).parent / "data" / "wam7_excitation.toml"
+"""`python -m wamrc excite --robot wam7` (every default: 10 s, 5 harmonics, the default margin);
+checked against its constraints on a fine grid in tests/test_excitation.py."""
+
+
+@pytest.mark.parametrize("masses", [None, 1.3, 0.7], ids=["random masses", "30 % heavier", "30 % lighter"])
+def test_the_default_margin_keeps_the_arm_off_its_limits(masses, folder):
+    """The default excitation (designed for the nominal WAM) tracked by `collect`'s defaults
+    (CT on the nominal model with its drive terms, 4096-count encoders) for one period: the
+    true arm (COMs moved, the payload) stays at least half the margin from every joint limit,
+    so no limit engages, with masses and inertias random within +/- 30 % or all 30 % off.
+    (The former 0.1 rad margin left the heavier arm 0.04 rad from joint 6's limit.)"""
+    truth = perturbed_truth(folder, 26, masses)
+    robot = load(truth)
+    spec = experiment(robot, DEFAULT_EXCITATION, 1, 4096, "D0", 0, NOMINAL)
+    rollout = collect(robot, spec, np.zeros(robot.ndof), []).rollout
+    low, high = (np.array([link.limits[side] for link in robot.links]) for side in (0, 1))
+    distance = np.minimum(rollout.q - low, high - rollout.q).min(axis=0)
+    print(f"closest approach to a limit per joint [rad]: {np.array2string(distance, precision=3)}; largest "
+          f"tracking error {np.abs(rollout.error).max():.3f} rad")
+    assert rollout.info["samples_at_joint_limits"] == 0
+    assert distance.min() >= DEFAULT_MARGIN / 2.0

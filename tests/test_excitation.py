@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +16,9 @@ from gen.robot import load
 from wamrc.__main__ import main as wamrc_main
 from wamrc.experiments.runner import resolve
 from wamrc.experiments.schema import parse_experiment
-from wamrc.identification.excitation import FourierExcitation, design, load_excitation, violations
+from wamrc.identification.excitation import (DEFAULT_ACCELERATION, DEFAULT_MARGIN, DEFAULT_VELOCITY, SCHATTEN,
+                                             FourierExcitation, _Condition, coefficients, design, load_excitation,
+                                             regressor_of, violations)
 
 PERIOD, HARMONICS = 4.0, 2  # a small design: planar2 in about 2 s
 
@@ -99,13 +102,75 @@ def test_condition_number_is_the_svd_of_the_stacked_regressor_from_casadi(design
     assert sigma[0] / sigma[-1] == pytest.approx(excitation.condition_number, rel=1e-9)
 
 
+def test_objective_is_the_schatten_condition_number_with_its_gradient():
+    """log10 kappa_q(W) = log10 ((sum sigma^q)(sum sigma^-q))^(1/q) from numpy's SVD of W, between
+    log10 cond and log10 cond + (2/q) log10 NBASE; its gradient is its central difference
+    (relative 1e-6 of the gradient's size) at a random point of planar2 and of wam7."""
+    for name, period, harmonics in (("planar2", PERIOD, HARMONICS), ("wam7", 10.0, 3)):
+        robot = load(name)
+        samples = 20 * harmonics
+        t = np.arange(samples) * (period / samples)
+        objective = _Condition(regressor_of(robot, False), t, period, harmonics, robot.ndof)
+        x = coefficients(random_excitation(robot.ndof, harmonics, period, seed=3)) * 0.5
+        sigma = np.linalg.svd(objective.stacked(x), compute_uv=False)
+        kappa = ((sigma ** SCHATTEN).sum() * (sigma ** -SCHATTEN).sum()) ** (1.0 / SCHATTEN)
+        value = objective.value(x.ravel())
+        assert value == pytest.approx(math.log10(kappa), rel=1e-12)
+        cond = math.log10(sigma[0] / sigma[-1])
+        assert cond <= value <= cond + 2.0 / SCHATTEN * math.log10(len(sigma))
+        gradient = objective.gradient(x.ravel())
+        step = 1e-5
+        differences = np.array([(objective.value(x.ravel() + step * e) - objective.value(x.ravel() - step * e))
+                                / (2 * step) for e in np.eye(x.size)])
+        np.testing.assert_allclose(gradient, differences, rtol=0, atol=1e-6 * np.abs(differences).max())
+
+
 def test_design_is_robust_to_rounding_level_changes(designed):
-    """A bound one ulp larger gives the same design to far better than its stored precision's
-    consequence on cond (the optimiser's path does not hinge on the last bits)."""
+    """The optimiser converges (to a local minimiser, which a bound one ulp larger does not
+    move): the same cond to far better than its stored precision's consequence (measured 4e-10)."""
     robot, excitation = designed
     nudged = design(robot, PERIOD, HARMONICS, velocity=(np.nextafter(1.0, 2.0), 0.8), acceleration=(3.0, 2.5),
                     margin=0.05)
+    assert "converged in" in excitation.optimiser and "converged in" in nudged.optimiser
     assert nudged.condition_number == pytest.approx(excitation.condition_number, rel=1e-6)
+
+
+DEFAULT_EXCITATION = Path(__file__).parent / "data" / "wam7_excitation.toml"
+"""`python -m wamrc excite --robot wam7 --out tests/data/wam7_excitation.toml`: the WAM's default
+design, which tests/test_estimation.py tracks on arms the model is wrong about."""
+
+
+def test_the_committed_default_excitation_meets_its_constraints():
+    """The committed design is the default command's (wam7, 10 s, 5 harmonics, seed 0, the
+    default margin and bounds: the robot file's velocities, DEFAULT_ACCELERATION), and, checked
+    here on a 200,000-point grid rather than by the optimiser's samples, within every bound; its
+    cond is the stacked compiled regressor's, recomputed by numpy's SVD."""
+    robot = load("wam7")
+    excitation = load_excitation(DEFAULT_EXCITATION)
+    assert (excitation.robot, excitation.period, excitation.harmonics, excitation.seed) == ("wam7", 10.0, 5, 0)
+    assert excitation.position_margin == DEFAULT_MARGIN
+    assert excitation.velocity_bound == tuple(link.velocity or DEFAULT_VELOCITY for link in robot.links)
+    assert excitation.acceleration_bound == (DEFAULT_ACCELERATION,) * 7
+    assert (violations(excitation, robot, 200_000) <= 0.0).all()
+    assert "converged in" in DEFAULT_EXCITATION.read_text()
+    samples = 20 * excitation.harmonics
+    objective = _Condition(regressor_of(robot, True), np.arange(samples) * (10.0 / samples), 10.0, 5, 7)
+    assert objective.condition(coefficients(excitation)) == pytest.approx(excitation.condition_number, rel=1e-12)
+
+
+@pytest.mark.slow
+def test_the_wams_default_design_is_the_committed_one_and_robust_to_rounding():
+    """`excite --robot wam7` converges to the committed design's cond, and so does the design
+    with joint 1's velocity bound one ulp larger (measured 2.7e-8 relative)."""
+    robot = load("wam7")
+    velocity = np.array([link.velocity or DEFAULT_VELOCITY for link in robot.links])
+    first = design(robot)
+    velocity[0] = np.nextafter(velocity[0], 10.0)
+    second = design(robot, velocity=velocity)
+    assert "converged in" in first.optimiser and "converged in" in second.optimiser
+    committed = load_excitation(DEFAULT_EXCITATION).condition_number
+    for excitation in (first, second):
+        assert excitation.condition_number == pytest.approx(committed, rel=1e-6)
 
 
 def test_toml_round_trip(designed, tmp_path):
@@ -126,6 +191,7 @@ def test_command_is_deterministic_and_reports_both_condition_numbers(tmp_path, c
     excitation = load_excitation(tmp_path / "one.toml")
     assert f"{excitation.condition_number:.6g} optimised" in printed
     assert f"{excitation.start_condition_number:.6g} at the" in printed
+    assert "SLSQP on log10 kappa_24: converged in" in printed
     assert outputs[0].decode().startswith("# Fourier excitation")
 
 

@@ -27,13 +27,29 @@ A. Zygmund, "Trigonometric Series", 1959, ch. X). Hence the sampled constraints
     q_j within [low_j + margin + h^2/8 A_j, high_j - margin - h^2/8 A_j],
     |q_j'| <= V_j - h^2/8 w_f H A_j,   |q_j''| <= A_j (1 - (h w_f H)^2 / 8)
 
-imply the continuous ones. The optimiser is scipy's SLSQP on log10 cond(W), whose gradient is
-d sigma / dx = u^T (dW/dx) v for the extreme singular values (u, v their singular vectors), with
-dW/dx by forward differences of the batched regressor. The start is random (seeded): offsets at
-the middle of each range, coefficients uniform in [-1, 1] scaled per joint to the largest
-feasible size. The result is rounded to STORED_DIGITS significant digits, brought back inside
-the constraints if rounding or the optimiser's tolerance left it a hair outside (scaling the
-joint's oscillation about its offset), and cond(W) is reported for it and for the start.
+imply the continuous ones.
+
+The objective. cond(W) = sigma_max / sigma_min is not differentiable where the extreme singular
+values are multiple, and at its minimisers they are (for the WAM three nearly equal largest and
+two smallest): an optimiser on it zigzags, stops anywhere along the way, and a change of the
+inputs' last bits moves where (1-ulp bound changes moved the WAM's cond by 0.5 %). So the
+optimiser minimises the condition number in the Schatten q-norm (||W||_q = (sum_i sigma_i^q)^(1/q)),
+
+    kappa_q(W) = ||W||_q ||W^+||_q = ((sum_i sigma_i^q) (sum_i sigma_i^-q))^(1/q),  q = SCHATTEN,
+
+smooth wherever W has full rank, with cond(W) <= kappa_q(W) <= NBASE^(2/q) cond(W) and
+kappa_q -> cond as q -> inf; scipy's SLSQP on log10 kappa_q converges (to FTOL, within
+MAX_ITERATIONS) to a local minimiser, which rounding-level changes of the inputs do not move.
+Its gradient, with lambda_i, v_i the eigenpairs of W'W and c_i the derivative of log10 kappa_q
+by log lambda_i, is d/dx = 2 sum_k tr(W_k M (dW_k/dx)') over the samples k, M = sum_i c_i v_i v_i' / lambda_i;
+dW_k/dx is the partial derivative of Yb by joint j's q, q' or q'' (central differences of the
+batched regressor, exact for q'' and for the velocity terms, quadratic in q') times the
+basis' entry. The start is random (seeded): offsets at the middle of each range, coefficients
+uniform in [-1, 1] scaled per joint to the largest feasible size. The result is rounded to
+STORED_DIGITS significant digits, brought back inside the constraints if rounding or the
+optimiser's tolerance left it a hair outside (scaling the joint's oscillation about its
+offset), and cond(W) (the spectral one, which the file reports) is computed for it and for the
+start.
 
 EXC.toml (every number as Python's repr, which reads back exactly):
 
@@ -47,7 +63,7 @@ EXC.toml (every number as Python's repr, which reads back exactly):
     samples = 100                      # G
     condition_number = 21.7            # cond(W) of this trajectory
     start_condition_number = 1830.4    # cond(W) of the random start
-    position_margin = 0.1              # [rad]
+    position_margin = 0.2              # [rad]
     velocity_bound = [1.5, ...]        # V_j [rad/s]
     acceleration_bound = [6.0, ...]    # A_j [rad/s^2]
 
@@ -67,7 +83,7 @@ import argparse
 import math
 import time
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -85,14 +101,23 @@ DEFAULT_VELOCITY = 1.5
 """V_j [rad/s] of a joint whose robot file gives no `velocity`."""
 DEFAULT_ACCELERATION = 6.0
 """A_j [rad/s^2] (robot files have no acceleration limit)."""
-DEFAULT_MARGIN = 0.1
-"""Distance kept from each position limit [rad]."""
+DEFAULT_MARGIN = 0.2
+"""Distance kept from each position limit [rad]: room for the tracking error of the arm the
+model is wrong about. `collect`'s computed torque on the nominal WAM tracking a default design
+on arms with every link's mass and inertia 30 % off, COMs moved 2 cm and a 0.25 kg payload
+leaves errors up to 0.09 rad at the wrist (its small inertia over the gravity error), which a
+0.1 rad margin left 0.04 rad from a limit; this keeps twice that error (tests/test_estimation.py)."""
 POINTS_PER_CYCLE = 20
 """Samples per period of the highest harmonic: G = POINTS_PER_CYCLE H per period."""
-MAX_ITERATIONS = 150
+SCHATTEN = 24.0
+"""q of the objective kappa_q (module docstring): cond <= kappa_q <= NBASE^(1/12) cond."""
+MAX_ITERATIONS = 400
+"""SLSQP's iteration cap; the WAM's default design converges in about 200."""
+FTOL = 1e-12
+"""SLSQP's stopping tolerance on log10 kappa_q."""
 STORED_DIGITS = 12
 FD_STEP = 1e-6
-"""Forward-difference step of dW/dx [rad/s or rad]."""
+"""Central-difference step of Yb's partial derivatives [rad, rad/s, rad/s^2]."""
 TIGHTENING = 1e-9
 """Relative tightening of the optimiser's constraints, room for rounding the result."""
 FIELDS = {"robot", "period", "harmonics", "seed", "base_parameters", "drives", "samples", "condition_number",
@@ -125,6 +150,8 @@ class FourierExcitation:
     position_margin: float = DEFAULT_MARGIN
     velocity_bound: tuple[float, ...] = ()
     acceleration_bound: tuple[float, ...] = ()
+    optimiser: str = field(default="", compare=False)
+    """How the optimiser ended (a comment line of EXC.toml; not read back)."""
 
     @property
     def ndof(self) -> int:
@@ -150,6 +177,7 @@ class FourierExcitation:
                  f"# cond(Yb) over {self.samples} samples: {self.condition_number:.6g} optimised, "
                  f"{self.start_condition_number:.6g} at the random start ({self.base_parameters} base parameters"
                  f"{', drive parameters included' if self.drives else ''})",
+                 *([f"# {self.optimiser}"] if self.optimiser else []),
                  f'robot = "{self.robot}"', f"period = {float(self.period)!r}", f"harmonics = {self.harmonics}",
                  f"seed = {self.seed}", f"base_parameters = {self.base_parameters}",
                  f"drives = {str(self.drives).lower()}", f"samples = {self.samples}"]
@@ -245,7 +273,8 @@ def _constraints(robot: Robot, t: np.ndarray, period: float, harmonics: int, vel
 
 
 class _Condition:
-    """log10 cond(W(x)) and its gradient for one robot, period and sample grid."""
+    """log10 kappa_q(W(x)) and its gradient for one robot, period and sample grid (module
+    docstring), and the spectral cond(W(x))."""
 
     def __init__(self, regressor, t: np.ndarray, period: float, harmonics: int, ndof: int):
         self.regressor, self.ndof, self.width = regressor, ndof, 1 + 2 * harmonics
@@ -265,38 +294,47 @@ class _Condition:
         sigma = np.linalg.svd(self.stacked(x), compute_uv=False)
         return float(sigma[0] / sigma[-1]) if sigma[-1] > 0.0 else math.inf
 
-    def _decomposition(self, vector: np.ndarray) -> tuple:
-        """W's largest and smallest singular values sigma and their singular vectors u, v (columns
-        0 and 1), from the eigen-decomposition of the Gram matrix W'W (sigma^2 to eps sigma_max^2,
-        ample for cond(W) << 1e8; a full SVD of W costs ten times more)."""
+    def _spectrum(self, vector: np.ndarray) -> tuple:
+        """The samples' regressors Yb_k (G x N x NBASE) and the eigen-decomposition of W'W
+        (eigenvalues ascending, to eps lambda_max: ample for cond(W) << 1e8)."""
         key = vector.tobytes()
         if self._cached is None or self._cached[0] != key:
-            stacked = self.stacked(vector.reshape(self.ndof, self.width))
+            states = self.states(vector.reshape(self.ndof, self.width))
+            blocks = self.regressor(*states)
+            stacked = blocks.reshape(-1, blocks.shape[-1])
             eigenvalues, vectors = np.linalg.eigh(stacked.T @ stacked)
-            sigma = np.sqrt(np.maximum(eigenvalues[[-1, 0]], 0.0))
-            v = vectors[:, [-1, 0]]
-            u = (stacked @ v) / np.maximum(sigma, np.finfo(float).tiny)
-            self._cached = (key, (stacked, u, sigma, v))
+            self._cached = (key, (states, blocks, eigenvalues, vectors))
         return self._cached[1]
 
+    def _weights(self, eigenvalues: np.ndarray) -> tuple[float, np.ndarray]:
+        """log10 kappa_q and its derivatives c_i by log lambda_i (inf, nan if W is rank deficient)."""
+        if not eigenvalues[0] > 0.0:
+            return math.inf, np.full_like(eigenvalues, math.nan)
+        power = SCHATTEN / 2.0
+        logs = np.log(eigenvalues)
+        up, down = power * (logs - logs[-1]), power * (logs[0] - logs)  # <= 0: no overflow
+        value = (logs[-1] - logs[0] + (np.log(np.exp(up).sum()) + np.log(np.exp(down).sum())) / power) / 2.0
+        derivative = (np.exp(up) / np.exp(up).sum() - np.exp(down) / np.exp(down).sum()) / 2.0
+        return value / math.log(10.0), derivative / math.log(10.0)
+
     def value(self, vector: np.ndarray) -> float:
-        _, _, sigma, _ = self._decomposition(vector)
-        return float(np.log10(sigma[0] / max(sigma[1], np.finfo(float).tiny)))
+        return self._weights(self._spectrum(vector)[2])[0]
 
     def gradient(self, vector: np.ndarray) -> np.ndarray:
-        """d log10(sigma_max / sigma_min) / dx = (u_1' dW v_1 / sigma_1 - u_n' dW v_n / sigma_n) / ln 10."""
-        base, u, sigma, v = self._decomposition(vector)
-        x = vector.reshape(self.ndof, self.width)
-        count = vector.size
-        joints, columns = np.divmod(np.arange(count), self.width)
-        moved = []
-        for matrix, state in zip(self.matrices, self.states(x)):
-            batch = np.repeat(state[None], count, axis=0)  # count x G x N
-            batch[np.arange(count), :, joints] += FD_STEP * matrix[:, columns].T
-            moved.append(batch.reshape(-1, self.ndof))
-        shifted = self.regressor(*moved).reshape(count, -1, base.shape[1])
-        derivative = (((shifted @ v) * u).sum(axis=1) - ((base @ v) * u).sum(axis=0)) / FD_STEP  # count x 2
-        return (derivative[:, 0] / sigma[0] - derivative[:, 1] / sigma[1]) / math.log(10.0)
+        """d log10 kappa_q / dx (module docstring)."""
+        states, blocks, eigenvalues, vectors = self._spectrum(vector)
+        _, c = self._weights(eigenvalues)
+        weighted = blocks @ ((vectors * (c / eigenvalues)) @ vectors.T)  # W_k M, G x N x NBASE
+        gradient = np.zeros((self.ndof, self.width))
+        for matrix, kind in zip(self.matrices, range(3)):
+            for j in range(self.ndof):
+                ahead, behind = list(states), list(states)
+                for sign, moved in ((1.0, ahead), (-1.0, behind)):
+                    moved[kind] = states[kind].copy()
+                    moved[kind][:, j] += sign * FD_STEP
+                partial = (self.regressor(*ahead) - self.regressor(*behind)) / (2.0 * FD_STEP)  # dYb_k / d state
+                gradient[j] += 2.0 * (partial * weighted).sum(axis=(1, 2)) @ matrix
+        return gradient.ravel()
 
 
 def regressor_of(robot: Robot, drives: bool):
@@ -343,10 +381,13 @@ def design(robot: Robot, period: float = DEFAULT_PERIOD, harmonics: int = DEFAUL
     bar = progress_bar(iterations, "excite") if progress else None
     result = minimize(objective.value, start.ravel(), jac=objective.gradient, method="SLSQP",
                       constraints=[{"type": "ineq", "fun": lambda v: matrix @ v + offset, "jac": lambda v: matrix}],
-                      options={"maxiter": iterations, "ftol": 1e-9},
+                      options={"maxiter": iterations, "ftol": FTOL},
                       callback=(lambda _: bar.update(1)) if bar else None)
     if bar:
         bar.close()
+    optimiser = (f"SLSQP on log10 kappa_{SCHATTEN:g}: converged in {result.nit} iterations" if result.success else
+                 f"SLSQP on log10 kappa_{SCHATTEN:g}: NOT converged, stopped after {result.nit} iterations "
+                 f"({result.message})")
     found = np.array([float(f"{value:.{STORED_DIGITS}g}") for value in result.x]).reshape(n, -1)
     found = exact.scale_into(found)
     condition = objective.condition(found)
@@ -356,7 +397,7 @@ def design(robot: Robot, period: float = DEFAULT_PERIOD, harmonics: int = DEFAUL
                              tuple(tuple(row) for row in found[:, 1:1 + harmonics].tolist()),
                              tuple(tuple(row) for row in found[:, 1 + harmonics:].tolist()), seed,
                              int(objective.stacked(found).shape[1]), drives, samples, condition, start_condition,
-                             float(margin), tuple(velocity.tolist()), tuple(acceleration.tolist()))
+                             float(margin), tuple(velocity.tolist()), tuple(acceleration.tolist()), optimiser)
 
 
 def violations(excitation: FourierExcitation, robot: Robot, samples: int) -> np.ndarray:
@@ -493,5 +534,6 @@ def main(args: argparse.Namespace) -> int:
         raise input_error("excite", f"{args.out}: --out: {error.strerror or error}") from None
     print(f"cond(Yb): {excitation.condition_number:.6g} optimised, {excitation.start_condition_number:.6g} at the "
           f"random start ({excitation.base_parameters} base parameters, {excitation.samples} samples per period)")
+    print(excitation.optimiser)
     print(f"designed in {elapsed:.1f} s; wrote {args.out}")
     return 0

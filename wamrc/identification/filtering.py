@@ -71,10 +71,10 @@ SAVGOL_CUTOFF = 3.0  # the Savitzky-Golay smoother's cut-off, in multiples of f_
 TRIM_DECAY = 1e-12  # the filters' transients have decayed by this where the kept samples start
 DEFAULT_CUTOFF = 10.0  # Hz
 TORQUES = ("held", "sampled")
+"""How a log's torque was sampled (step 2b): held over each sample interval, or instantaneous."""
 HAT_TAPS = (-1.0 / 12.0, 7.0 / 6.0, -1.0 / 12.0)
 """The hat rows' combination of step 2b: weights summing to 1, second moment about t_k
 7/6 Ts^2/6 - 2/12 (Ts^2/6 + Ts^2) = 0."""
-"""How a log's torque was sampled (step 2b): held over each sample interval, or instantaneous."""
 
 
 @dataclass(frozen=True)
