@@ -20,9 +20,10 @@ class Drawn:
 
     def __init__(self, monkeypatch, *modules) -> None:
         self.saved: dict[str, Figure] = {}
+        original = figures.save_figure
 
         def save(figure: Figure, path, dpi: int = 150) -> Path:
-            written = figures.save_figure(figure, path, dpi)
+            written = original(figure, path, dpi)
             self.saved[Path(path).name] = figure
             assert_png_of(written, figure, dpi)
             return written

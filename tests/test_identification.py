@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomli_w
+from figure_check import Drawn, bars, curves
 
 from gen.base_parameters import base_parameters
 from gen.drives import parameter_values
@@ -38,6 +39,7 @@ from wamrc.__main__ import main as wamrc_main
 from wamrc.dynamics.compiled import CompiledDynamics
 from wamrc.identification.consistent import consistent_estimate, inconsistent_links, pseudo_inertia
 from wamrc.identification.filtering import DEFAULT_CUTOFF
+from wamrc.identification import report as report_module
 from wamrc.identification.identify import Model, identify, regression
 from wamrc.identification.least_squares import estimate
 from wamrc.identification.log import log_text, read_log
@@ -166,7 +168,13 @@ def test_noise_free_data_give_the_base_parameters_and_a_file_that_regenerates(fo
     assert relative.max() <= 1e-6
 
 
-def test_noisy_data_estimates_within_their_deviations_and_predict_held_out_torque(folder, truth, model, capsys):
+def test_noisy_data_estimates_within_their_deviations_and_predict_held_out_torque(folder, truth, model, capsys,
+                                                                                monkeypatch):
+    """Noisy data: most LS errors within 3 sigma, the held-out torque predicted to HELDOUT on
+    joints 1-4, LS inconsistent and the SDP consistent; and the report's figures draw what they say: the held-out measured and predicted
+    torque of every joint (the identified file's prediction, computed here), and every base
+    parameter's LS error in sigmas against the truth with the 3-sigma lines."""
+    drawn = Drawn(monkeypatch, report_module)
     true = load(truth)
     data = write_log(folder / "noisy.csv", *noisy(true, seed=2))
     heldout = write_log(folder / "heldout.csv", *noisy(true, seed=3))
@@ -190,7 +198,20 @@ def test_noisy_data_estimates_within_their_deviations_and_predict_held_out_torqu
     relative = np.sqrt(np.mean(residual ** 2, axis=0) / np.mean(validation.torque ** 2, axis=0))
     print(f"noisy: held-out torque RMS error per joint [% of RMS torque] {np.round(100 * relative, 2)}")
     assert relative[:4].max() <= HELDOUT
-    assert (report / "torque_heldout.png").stat().st_size > 0 and (report / "parameter_errors.png").stat().st_size > 0
+    heldout_figure = drawn["torque_heldout.png"]
+    kept = validation.log.t[validation.filtering.kept(validation.log.samples)]
+    predicted = validation.regressor @ identification.beta_sdp
+    for j, axes in enumerate(heldout_figure.axes[:7]):
+        lines = curves(axes)
+        np.testing.assert_array_equal(lines["measured (filtered)"][0], kept)
+        np.testing.assert_array_equal(lines["measured (filtered)"][1], validation.torque[:, j])
+        np.testing.assert_allclose(lines["identified file"][1], predicted[:, j], rtol=0,
+                                   atol=1e-12 * np.abs(predicted[:, j]).max())
+        np.testing.assert_allclose(lines["identified file"][1], (validation.regressor @ beta_file)[:, j], rtol=0,
+                                   atol=1e-9 * np.abs(predicted[:, j]).max())  # the file's parameters, repr-rounded
+    errors = drawn["parameter_errors.png"].axes[0]
+    np.testing.assert_allclose(bars(errors), z, rtol=1e-12, atol=1e-12)
+    assert sorted(line.get_ydata()[0] for line in errors.get_lines()) == [-3.0, 3.0]
 
     inconsistent = inconsistent_links(identification.pi_ls, 7)
     print(f"noisy: links inconsistent, LS (nominal-completed): {inconsistent}; SDP: "

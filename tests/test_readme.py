@@ -1,4 +1,5 @@
-"""The README stays true: its Python examples run, and its shell snippets name real commands."""
+"""The README stays true: its Python examples run, and its shell snippets name real commands
+with options those commands have."""
 
 from __future__ import annotations
 
@@ -9,9 +10,56 @@ from pathlib import Path
 
 import pytest
 
+from gen.__main__ import main as gen_main
+from wamrc.__main__ import main as wamrc_main
+
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
 PYTHON_BLOCKS = re.findall(r"```python\n(.*?)```", README, flags=re.DOTALL)
+MAINS = {"gen": gen_main, "wamrc": wamrc_main}
+
+
+def shell_commands() -> dict[tuple[str, ...], set[str]]:
+    """Every `python -m gen ...` / `python -m wamrc SUBCOMMAND ...` line of the README's shell and
+    plain code blocks (continuation lines joined): {(module, subcommand...): the --options named}."""
+    commands: dict[tuple[str, ...], set[str]] = {}
+    fence, pending = None, ""
+    for line in README.splitlines():
+        if line.startswith("```"):
+            fence = line[3:].strip() if fence is None else None
+            continue
+        if fence not in ("", "sh"):
+            continue
+        text = pending + line.split("  #")[0].strip()
+        if text.endswith("\\"):
+            pending = text[:-1] + " "
+            continue
+        pending = ""
+        match = re.match(r"python -m (gen|wamrc)\b(.*)", text)
+        if match:
+            module, rest = match.groups()
+            words = rest.split()
+            key = (module,) if module == "gen" else (module, words[0])
+            commands.setdefault(key, set()).update(re.findall(r"--[a-z][a-z-]*", rest))
+    return commands
+
+
+COMMANDS = shell_commands()
+
+
+def test_the_readme_shows_the_commands():
+    assert {("gen",), ("wamrc", "case2"), ("wamrc", "excite"), ("wamrc", "collect"), ("wamrc", "identify")} <= set(COMMANDS)
+
+
+@pytest.mark.parametrize("command", sorted(COMMANDS), ids=[" ".join(c) for c in sorted(COMMANDS)])
+def test_shell_snippet_is_a_real_command_with_real_options(command, capsys):
+    """`python -m MODULE [SUBCOMMAND] --help` exits 0 and lists every option the README gives it."""
+    with pytest.raises(SystemExit) as stop:
+        MAINS[command[0]]([*command[1:], "--help"])
+    assert stop.value.code == 0
+    usage = capsys.readouterr().out
+    missing = sorted(option for option in COMMANDS[command] if option not in usage)
+    assert not missing, f"{' '.join(command)}: the README names options its --help does not list: {missing}"
 
 
 def test_the_readme_has_python_examples():

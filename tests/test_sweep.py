@@ -3,6 +3,8 @@ worker dies, resume after an interruption, replayable runs. Small: 1 s rollouts,
 
 from __future__ import annotations
 
+import csv
+import math
 import os
 import signal
 import subprocess
@@ -11,7 +13,10 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
+from figure_check import assert_png_of
+from matplotlib.figure import Figure
 
 from wamrc.experiments import sweep as sweeping
 from wamrc.experiments.runner import evaluate
@@ -121,6 +126,31 @@ def test_every_run_replays_alone_from_its_row(sweep_file, tmp_path):
         assert metrics["e_ss"] == row["e_ss"] and metrics["tau_ratio"] == row["tau_ratio"]
 
 
+def assert_summary_is_the_runs(out: Path) -> None:
+    """summary.csv and summary.md hold, per controller and metric, numpy's mean and 5/50/95th
+    percentiles of runs.csv's finite values (to their printed digits), the run count and the
+    bounded share; every metric has its box plot and histogram, PNGs of their figure size."""
+    runs = sweeping.read_rows(out / "runs.csv")
+    with (out / "summary.csv").open() as stream:
+        summary = list(csv.DictReader(stream))
+    text = (out / "summary.md").read_text()
+    controllers = sorted({row["controller"] for row in runs})
+    assert len(summary) == len(controllers) * len(sweeping.METRICS)
+    for line in summary:
+        mine = [row for row in runs if row["controller"] == line["controller"]]
+        values = np.array([row[line["metric"]] for row in mine])
+        values = values[np.isfinite(values)]
+        expected = [values.mean(), *np.percentile(values, [5, 50, 95])]
+        assert int(line["runs"]) == len(mine)
+        assert float(line["bounded_share"]) == pytest.approx(np.mean([row["bounded"] for row in mine]), rel=1e-4)
+        np.testing.assert_allclose([float(line[key]) for key in ("mean", "p5", "p50", "p95")], expected, rtol=1e-5)
+        assert (f"| {line['controller']} | {len(mine)} | " in text and
+                " | ".join(f"{v:.4g}" for v in expected) in text), line
+    for metric in sweeping.METRICS:
+        for kind in ("box", "hist"):
+            assert_png_of(out / "figures" / f"{kind}_{metric}.png", Figure(figsize=(8, 4.5)))
+
+
 def test_draws_are_per_run_and_the_command_writes_the_summary(sweep_file, tmp_path):
     sweep = sweeping.load_sweep(sweep_file)
     first, second = (sweeping.experiment_document(sweep, dict(sweep.controllers)["RC"], 5, run) for run in (0, 1))
@@ -131,7 +161,7 @@ def test_draws_are_per_run_and_the_command_writes_the_summary(sweep_file, tmp_pa
     done = subprocess.run([sys.executable, "-m", "wamrc", "sweep", str(sweep_file), "--runs", "2", "--seed", "5",
                            "--scheduler", "serial", "--out", str(out)], capture_output=True, text=True, check=True)
     assert "| RC | 2 |" in done.stdout
-    assert (out / "summary.csv").is_file() and (out / "figures" / "box_e_ss.png").is_file()
+    assert_summary_is_the_runs(out)
     bad = tmp_path / "bad.toml"
     bad.write_text(SWEEP.format(duration=1.0).replace("uniform = [0.7, 1.3]", "triangle = [0.7, 1.3]"))
     failed = subprocess.run([sys.executable, "-m", "wamrc", "sweep", str(bad), "--scheduler", "serial"],
@@ -156,10 +186,20 @@ def test_robustness_study_short(tmp_path):
     sections = table.split("\n## ")[1:]
     assert len(sections) == len(robustness.METRIC_TITLES) + 1  # + the certificates
     assert "Feedback effort Σ_j ∫0-T abs(u_j - r''_j) dt" in sections[3] and "RMS of u above 50 Hz" in sections[4]
-    for section in sections[:-1]:
+    with (out / "robustness.csv").open() as stream:
+        values = {(row["condition"], row["controller"]): row for row in csv.DictReader(stream)}
+    for section, metric in zip(sections, robustness.METRIC_TITLES):
         header = next(line for line in section.splitlines() if line.startswith("| condition |"))
         assert header == "| condition | " + " | ".join(names) + " |"
         assert section.count("\n| ") == len(robustness.CONDITIONS) + 1
+        for condition, *_ in robustness.CONDITIONS:  # every cell is the CSV's number, ✗ where not bounded
+            line = next(line for line in section.splitlines() if line.startswith(f"| {condition} |"))
+            cells = [cell.strip() for cell in line.strip("|").split("|")[1:]]
+            for name, cell in zip(names, cells, strict=True):
+                row = values[(condition, name)]
+                number = float(row[metric])
+                text = f"{number:.3g}" if math.isfinite(number) else "diverged"
+                assert cell == (text if row["bounded"] == "True" else f"✗ {text}"), (metric, condition, name)
     certificates = sections[-1]
     assert certificates.startswith("Certificates of the loops as built")
     assert "| Ts = 0.002 s, latency 1 sample, backward-difference velocity | 1 | as built: encoder, differenced qd" \
