@@ -7,6 +7,7 @@ numbers against the thesis, not against themselves.
 from __future__ import annotations
 
 import argparse
+import cmath
 import csv
 import math
 
@@ -120,10 +121,25 @@ def test_swapped_cell_shows_our_value_for_its_own_row(runs):
     assert "the printed value is ours for row (0.01, 0), 0.0054" in text
 
 
+def euler_steady_error(kp: float, kd: float, sample_time: float, amplitude: float = 0.3,
+                       frequency: float = 1.0) -> float:
+    """int_17^60 |e| dt of forward Euler's CT loop in steady state, in closed form: with
+    x1' = x2, x2' = u by Euler, X1 = Ts^2 / (z - 1)^2 U, and u = r'' + KD (r' - x2) + KP (r - x1),
+    the sinusoid r = a sin(w t) leaves e = r - x1 of amplitude a |1 - (KP + j w KD - w^2) /
+    ((z - 1)^2 / Ts^2 + KD (z - 1) / Ts + KP)| at z = exp(j w Ts); |sin| averages 2 / pi over
+    the 43 periods (the offset's error is 0)."""
+    w = 2.0 * math.pi * frequency
+    z = cmath.exp(1j * w * sample_time)
+    tracked = (kp + 1j * w * kd - w * w) / ((z - 1.0) ** 2 / sample_time ** 2 + kd * (z - 1.0) / sample_time + kp)
+    return amplitude * abs(1.0 - tracked) * 43.0 * 2.0 / math.pi
+
+
 def test_forward_euler_does_not_reproduce_the_ct_columns(runs):
-    """Errata: Euler at 1 ms gives int_17^60 |e| = 0.032 for CT at d = 0, not 0.0000."""
+    """Errata: Euler at 1 ms gives int_17^60 |e| = 0.032 for CT at d = 0, not 0.0000: the Euler
+    loop's steady error in closed form (0.031945) to 0.1 %."""
     euler = runs["CT Euler"]
     assert ours(euler, (0.0, 0.0), "e", "17-60") == pytest.approx(0.0319, abs=5e-5)
+    assert ours(euler, (0.0, 0.0), "e", "17-60") == pytest.approx(euler_steady_error(64.0, 16.0, 1e-3), rel=1e-3)
     assert at_printed_resolution(ours(euler, (0.0, 0.0), "u", "17-60"), "u") != 324.2
     assert ours(runs["CT"], (0.0, 0.0), "e", "0-60") < 1e-10
 

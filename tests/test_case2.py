@@ -64,10 +64,26 @@ RC_ON_JOINT_2 = [False, True, False, False, False, False, False]
 
 
 def test_computed_torque_with_the_exact_model_tracks(wam, generated):
-    """D0, no friction: only the 1 ms zero-order hold separates CT from perfect tracking."""
+    """D0, no friction: only the 1 ms zero-order hold separates CT from perfect tracking. The
+    Case 2 loop's largest error over 5 s is 5.3e-4 rad (bound 6e-4); the same task in the runner
+    with an exact plant integration (RK4) has an error first order in the hold: halving Ts halves
+    it (ratio 2 within 2 %; measured 5.86e-4 and 2.93e-4 rad), so nothing else is left."""
+    from wamrc.experiments.runner import resolve as resolve_experiment
+    from wamrc.experiments.runner import simulate as simulate_experiment
+    from wamrc.experiments.schema import parse_experiment
+
     result = rollout(wam, generated, CT_EVERYWHERE, duration=5.0)
     worst = np.abs(result.error).max()
-    assert worst < 1e-3, f"max |e| = {worst:.2e} rad"
+    assert worst < 6e-4, f"max |e| = {worst:.2e} rad"
+    trajectory = periodic_from_start()
+    joints = [{"period": 1.0, "offset": reference.offset, "amplitude": reference.amplitude}
+              for reference in trajectory.joints]
+    errors = []
+    for sample_time in (1e-3, 5e-4):
+        document = {"duration": 3.0, "sample_time": sample_time, "reference": {"joint": joints},
+                    "controller": {"law": "ct"}, "plant": {"integrator": "RK4"}}
+        errors.append(np.abs(simulate_experiment(resolve_experiment(parse_experiment(document))).error).max())
+    assert errors[0] / errors[1] == pytest.approx(2.0, rel=0.02), errors
 
 
 def test_repetitive_control_beats_computed_torque_under_parametric_error(wam, generated):

@@ -121,7 +121,7 @@ def test_design_minimises_the_certified_cost(thesis_design):
     assert certify_gains(thesis_design.gains).cost_bound == pytest.approx(ours, rel=1e-12)
     hessian = cost_curvature(thesis_design)
     curvature, directions = np.linalg.eigh(hessian)
-    assert curvature[0] > 0.1 and curvature[-1] < 20.0  # measured 0.179, 1.87, 9.58
+    np.testing.assert_allclose(curvature, [0.179, 1.866, 9.577], rtol=2e-3)  # checked by the neighbours below
     kbar = np.array(thesis_design.gains.kbar)
     for x in [*(1e-3 * np.eye(3)), *(1e-3 * directions.T)]:
         for sign in (-1.0, 1.0):
@@ -345,7 +345,7 @@ def test_as_built_weight_is_the_least_that_keeps_the_margins(as_built_design):
     smaller = design_gains(DesignSpec(input_weight=spec.input_weight * (1.0 - 1e-6)))
     doubled = sampled_check(smaller.gains.scaled(2.0), spec.loop, REAL_LOOPS[1])
     assert not doubled.stable
-    assert 1e-4 < spec.input_weight < 1e-2  # measured 2.06e-3
+    assert spec.input_weight == pytest.approx(2.06e-3, rel=5e-3)  # the value the bracket above pins down
 
 
 def test_as_built_design_keeps_the_thesis_rejection(as_built_design):

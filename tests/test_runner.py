@@ -25,7 +25,8 @@ from wamrc.experiments.schema import EXPERIMENTS_DIR, ExperimentError, load_expe
 from wamrc.plant.simulator import Plant, PlantOptions
 
 RECORDED = json.loads((Path(__file__).parent / "data" / "case2_recorded.json").read_text())
-"""Case 2's metrics recorded by `python -m wamrc case2` before the runner existed (2 s and 60 s)."""
+"""Case 2's metrics recorded by `python -m wamrc case2` before the runner existed (2 s and 60 s);
+test_the_recorded_case2_metrics_obey_their_physics checks them against closed forms."""
 SIGNALS = ("q", "qd", "q_measured", "qd_measured", "nu", "tau", "tau_applied")
 WAM_EFFORT = np.array([link.effort for link in load("wam7").links])
 
@@ -46,6 +47,31 @@ def periodic_task(duration: float = 1.0, amplitude: float = 0.3, period: float =
 
 def rollout(document: dict, engine: str = "c"):
     return simulate(resolve(parse_experiment(copy.deepcopy(document))), engine=engine)
+
+
+def test_the_recorded_case2_metrics_obey_their_physics():
+    """The recorded file, checked without the code that wrote it: over the first 2 s both
+    trajectories hold the arm at its start (their blends begin at 2 s), so with the exact model
+    (D0, no friction) e and u are zero to rounding (every integral <= 1e-12); over 60 s every
+    joint that moves in steady state needs u = r'' plus the feedback, so its int_17-60 |u| is
+    int_17-60 |r''| of the analytic reference (103.2 pi for joint 2, 216.1 for B's joint 3) within
+    0.25 % (measured 0.03-0.17 %); and the repetitive controller tracks joint 2's periodic motion
+    better than CT (the thesis' Case 2 finding, here 0.0024 against 0.0127 rad s)."""
+    from wamrc.trajectories import trajectory_a, trajectory_b
+
+    for key, metrics in RECORDED.items():
+        if key.endswith("_D0_d0=0_d1=0_2"):
+            assert max(max(metrics["e_0"]), max(metrics["u_0"])) <= 1e-12, key
+    t = np.arange(17_000, 60_000) * 1e-3
+    for name, trajectory in (("A", trajectory_a()), ("B", trajectory_b())):
+        needed = np.abs(trajectory(t).acceleration).sum(axis=0) * 1e-3  # the left Riemann sum, as the metrics
+        assert needed[1] == pytest.approx(103.2 * math.pi, rel=1e-5)  # 0.3 (2 pi)^2 x 43 x 2 / pi
+        moving = needed > 100.0
+        for controller in ("rc", "ct"):
+            u = np.array(RECORDED[f"{name}_{controller}_D0_d0=0_d1=0_60"]["u_17"])
+            assert np.all(np.abs(u[moving] / needed[moving] - 1.0) <= 2.5e-3), (name, controller)
+        rc, ct = (RECORDED[f"{name}_{c}_D0_d0=0_d1=0_60"]["e_17"][1] for c in ("rc", "ct"))
+        assert rc < 0.5 * ct
 
 
 @pytest.mark.parametrize("trajectory", "AB")

@@ -36,6 +36,9 @@ DECOUPLED = RepetitiveGains(kp=-96.0, kd=-20.0, krc=0.0)
 
 
 def test_corrected_delay_eq_139():
+    """Eq. 139 at L_Ref = 1 s, wc = 20 pi: the filter's phase lag atan(2 pi / wc) = atan(0.1) at
+    the fundamental taken off the delay, L = 1 - atan(0.1) / (2 pi) = 0.984137 s."""
+    assert corrected_delay(1.0, 20.0 * math.pi) == pytest.approx(1.0 - math.atan(0.1) / (2.0 * math.pi), rel=1e-15)
     assert corrected_delay(1.0, 20.0 * math.pi) == pytest.approx(0.984137, abs=5e-7)
     assert THESIS_LOOP.delay_samples == 984
 
@@ -285,7 +288,8 @@ def _simulated_growth(gains: list[RepetitiveGains], loop: LoopSpec,
 def test_as_built_growth_rate_matches_a_time_simulation(sample_time):
     """For the thesis' and the LMI gains, latency 0 and 1, exact, differenced and filtered
     velocity: the growth rate ln(radius) / Ts of the slowest mode agrees with the slope of
-    ln |state| of a 120 s time simulation of the same loop within 5 % (measured: <= 1 %),
+    ln |state| of a 120 s time simulation of the same loop within 2.5 % (measured: <= 2.1 %, the
+    LMI gains with a filtered velocity and no latency at 1 kHz; <= 0.9 % for every other loop),
     stable (-0.22, -1.4 1/s) or not (the LMI gains with latency 1: +0.145 1/s at 1 ms,
     +104 and +141 1/s at 2 ms)."""
     loop = LoopSpec.from_period(sample_time=sample_time)
@@ -296,7 +300,23 @@ def test_as_built_growth_rate_matches_a_time_simulation(sample_time):
     simulated = _simulated_growth([g for g, _ in cases], loop, [i for _, i in cases], 120.0)
     for (gains, implementation), rate in zip(cases, simulated):
         predicted = sampled_check(gains, loop, implementation).growth_rate
-        assert rate == pytest.approx(predicted, rel=0.05), (gains, implementation)
+        assert rate == pytest.approx(predicted, rel=0.025), (gains, implementation)
+
+
+def test_the_pinned_radii_are_those_of_time_simulations():
+    """The spectral radii pinned in test_the_issue_measurements and
+    test_thesis_gains_rightmost_root_and_sampled_loop, each recovered independently of the state
+    matrix as exp(Ts x the growth rate of a 120 s time simulation of its loop), to the
+    simulation's accuracy (a growth rate to 1.5e-3 1/s; measured 1e-3 for the slowest, the thesis loop)."""
+    pinned = [(THESIS_GAINS, 1e-3, Implementation.thesis(), 0.99977672, 1e-8),  # value, its last digit
+              (LMI_GAINS, 1e-3, Implementation(latency=1, velocity="difference"), 1.000145, 1e-6),
+              (LMI_GAINS, 2e-3, Implementation(latency=1, velocity="exact"), 1.2317, 1e-4),
+              (THESIS_GAINS, 4e-3, Implementation(latency=1, velocity="exact"), 1.1515, 1e-4)]
+    for gains, sample_time, implementation, radius, digit in pinned:
+        loop = LoopSpec.from_period(sample_time=sample_time)
+        rate = _simulated_growth([gains], loop, [implementation], 120.0)[0]
+        tolerance = 1.5e-3 * sample_time + digit / 2.0
+        assert math.exp(rate * sample_time) == pytest.approx(radius, abs=tolerance), (radius, rate)
 
 
 def test_simulated_recursion_is_the_state_matrix():
