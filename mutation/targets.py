@@ -22,7 +22,10 @@ TARGETS: dict[str, Target] = {
     "identification": Target(
         python_files=("wamrc/identification/least_squares.py", "wamrc/identification/consistent.py",
                       "wamrc/identification/filtering.py"),
-        tests=("tests/test_estimation.py", "tests/test_identification.py")),
+        tests=("tests/test_identification.py",
+               "tests/test_estimation.py::test_noise_free_collected_data_give_the_true_torque",
+               "tests/test_estimation.py::test_the_semidefinite_constraint_is_what_makes_the_estimate_consistent",
+               "tests/test_estimation.py::test_the_standard_deviations_cover_the_truth")),
     "control": Target(
         python_files=("wamrc/control/computed_torque.py", "wamrc/control/repetitive.py", "wamrc/control/gains.py"),
         tests=("tests/test_controllers.py",)),
