@@ -146,3 +146,92 @@ def test_ct_refuses_a_zero_or_negative_gain(kp, kd):
     with pytest.raises(ValueError, match="KP and KD must be positive"):
         ComputedTorque(kp=kp, kd=kd)
     assert ComputedTorque(kp=1e-9, kd=1e-9).kp == 1e-9
+
+
+# ---------------------------------------------------------------- the edges, argument by argument
+
+@pytest.mark.parametrize("period, cutoff", [(0.0, 1.0), (-1.0, 1.0), (1.0, 0.0), (1.0, -2.0), (math.nan, 1.0)])
+def test_corrected_delay_needs_a_positive_period_and_cutoff(period, cutoff):
+    with pytest.raises(ValueError, match=r"^corrected_delay: period and cutoff must be positive, got "
+                                         rf"period={period!r}, cutoff={cutoff!r}$"):
+        corrected_delay(period, cutoff)
+
+
+@pytest.mark.parametrize("period, cutoff", [(2.5, 0.5), (0.3, 40.0)])
+def test_corrected_delay_puts_the_filtered_phase_at_minus_2_pi(period, cutoff):
+    """Eq. 139 for any period and cutoff (a slow filter below 1 rad/s too): at w0 = 2 pi / period
+    the delay's phase plus the filter's lag is one full turn, w0 L + atan(w0 / wc) = 2 pi."""
+    w0 = 2.0 * math.pi / period
+    delay = corrected_delay(period, cutoff)
+    assert w0 * delay + math.atan(w0 / cutoff) == pytest.approx(2.0 * math.pi, rel=1e-14)
+
+
+def test_frequency_response_at_zero_frequency_is_infinite_without_a_warning():
+    """The integrating element's pole at s = 0: inf (eq. 136) and no floating-point warning,
+    with or without the filter."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for cutoff in (None, 8.0 * math.pi):
+            assert not np.isfinite(frequency_response([0.0], 1.0, cutoff)[0])
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(sample_time=0.0), "sample_time=0.0, cutoff=62.83185307179586"),
+    (dict(sample_time=-1e-3), "sample_time=-0.001, cutoff=62.83185307179586"),
+    (dict(cutoff=0.0), "sample_time=0.001, cutoff=0.0"),
+    (dict(cutoff=-1.0), "sample_time=0.001, cutoff=-1.0"),
+])
+def test_rc_needs_a_positive_sample_time_and_cutoff(kwargs, message):
+    with pytest.raises(ValueError, match=rf"^RepetitiveController: sample_time and cutoff must be positive, "
+                                         rf"got {message}$"):
+        RepetitiveController(THESIS_GAINS, 1, **kwargs)
+
+
+def test_rc_configuration_edges():
+    """n_joints is named in its error; a cutoff below 1 rad/s and a delay of one sample are
+    valid, and the controller keeps its configuration."""
+    with pytest.raises(ValueError, match=r"^RepetitiveController: n_joints must be a positive int, got 0$"):
+        RepetitiveController(THESIS_GAINS, 0)
+    rc = RepetitiveController(THESIS_GAINS, 2, delay=1e-3, cutoff=0.5, sample_time=1e-3)
+    assert (rc.delay, rc.cutoff, rc.sample_time, rc.delay_samples, rc.n_joints) == (1e-3, 0.5, 1e-3, 1, 2)
+    first = rc.step([1.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
+    # one sample later the filter has seen y_rc[0] = e through the one-sample delay line
+    assert rc.x_rc[0] == 0.0
+    rc.step([1.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
+    assert rc.x_rc[0] == pytest.approx(1e-3 * 0.5 * 1.0, rel=1e-15)
+    assert first[0] == pytest.approx(8900.0 + 2380.0, rel=1e-15)
+
+
+def test_joint_switch_passes_every_signal_to_both_controllers():
+    """With two computed-torque laws (each uses r''), the switch's output is each law's own on
+    its joints; a mask that is not one flag per joint is refused, naming its shape."""
+    stiff, soft = ComputedTorque(kp=100.0, kd=20.0), ComputedTorque(kp=4.0, kd=4.0)
+    switch = JointSwitch(stiff, soft, mask=[1, 0])
+    args = (np.array([1.0, 1.0]), np.array([0.5, 0.5]), np.array([3.0, 3.0]), np.zeros(2), np.zeros(2))
+    np.testing.assert_array_equal(switch.step(*args), [stiff.step(*args)[0], soft.step(*args)[1]])
+    with pytest.raises(ValueError, match=r"^JointSwitch: mask must be one flag per joint, got shape \(2, 2\)$"):
+        JointSwitch(stiff, soft, mask=[[True, False], [False, True]])
+
+
+@pytest.mark.parametrize("damping", [0.0, -0.5])
+def test_gains_need_a_positive_damping_ratio(damping):
+    with pytest.raises(ValueError, match=rf"^damping_ratio must be positive, got {damping!r}$"):
+        gains_from_settling_time(1.0, damping)
+
+
+def test_overdamped_gains_put_the_slow_pole_at_minus_4_over_ts():
+    """Eq. 134 for xi = 3, Ts = 0.7 s: the slow root of s^2 + KD s + KP is -4 / Ts, the damping
+    KD / (2 sqrt(KP)) = xi; and from_settling_time hands both gains to the law."""
+    kp, kd = gains_from_settling_time(0.7, 3.0)
+    assert max(np.roots([1.0, kd, kp]).real) == pytest.approx(-4.0 / 0.7, rel=1e-12)
+    assert kd / (2.0 * math.sqrt(kp)) == pytest.approx(3.0, rel=1e-14)
+    law = ComputedTorque.from_settling_time(0.7, 3.0)
+    assert (law.kp, law.kd) == (kp, kd)
+
+
+def test_ct_names_the_gains_it_refuses():
+    with pytest.raises(ValueError, match=r"^ComputedTorque: KP and KD must be positive \(eq. 124\), got kp=0.0, "
+                                         r"kd=16.0$"):
+        ComputedTorque(kp=0.0)
