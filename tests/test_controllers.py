@@ -202,6 +202,8 @@ def test_rc_configuration_edges():
     rc.step([1.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
     assert rc.x_rc[0] == pytest.approx(1e-3 * 0.5 * 1.0, rel=1e-15)
     assert first[0] == pytest.approx(8900.0 + 2380.0, rel=1e-15)
+    rc.reset()  # back to rest, and the one-slot line still steps
+    assert rc.step([1.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0])[0] == first[0]
 
 
 def test_joint_switch_passes_every_signal_to_both_controllers():
