@@ -35,7 +35,10 @@ TARGETS: dict[str, Target] = {
     "plant": Target(
         python_files=("wamrc/plant/simulator.py", "wamrc/plant/friction.py", "wamrc/plant/closed_loop.py"),
         c_files=("wamrc/plant/plant_step.c", "wamrc/plant/closed_loop.c", "wamrc/plant/friction_passive.c"),
-        tests=("tests/test_plant.py", "tests/test_plant_step.py", "tests/test_friction.py", "tests/test_runner.py")),
+        tests=("tests/test_plant_step.py", "tests/test_friction.py", "tests/test_plant.py", "tests/test_runner.py",
+               # the two slowest runner tests (an LMI design, the run command's files: 90 s of a 4 min run) step
+               # the plant as the others do
+               "-k", "not (certified_in_the_loops_as_built or run_command_writes)")),
     # being rewritten by other engineers while this tool was written: commands exist, runs to come
     "gen_recursive": Target(python_files=("gen/recursive.py",),
                             tests=("tests/test_recursive_equals_trace.py", "tests/test_closed_forms.py")),
