@@ -377,7 +377,14 @@ def test_a_log_header_naming_a_huge_joint_is_refused_at_once(tmp_path):
 
 
 def test_a_diverging_collection_and_options_are_one_line(tmp_path):
+    """Bad options are one line and exit 2; a collection whose loop diverges (CT at KP = 1e9 s^-2
+    sampled at 1 kHz) is one `unbounded` line and exit 3, like `run`; nothing is written."""
     excitation = write(tmp_path, "exc.toml", excitation_text())
+    status, _, stderr = run_command("collect", "--excitation", excitation, "--out", tmp_path / "o.csv",
+                                    "--periods", "1", "--kp", "1e9", "--kd", "1e5")
+    assert status == EXIT_UNBOUNDED and stderr.count("\n") == 1, stderr
+    assert stderr.startswith(f"python -m wamrc collect: unbounded: {tmp_path / 'o.csv'}: MuJoCo reported bad "
+                             "accelerations") and stderr.endswith("nothing written (exit 3)\n")
     for option in (("--periods", "1000000000"), ("--position-noise", "-1"), ("--kp", "nan"), ("--seed", "-1")):
         status, _, stderr = run_command("collect", "--excitation", excitation, "--out", tmp_path / "o.csv", *option)
         assert status == 2 and stderr.count("\n") == 1, (option, stderr)

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -52,6 +53,7 @@ from wamrc.control.linearization import DESCRIPTIONS
 from wamrc.experiments.imperfections import STREAMS, Imperfections
 from wamrc.experiments.runner import Rollout, resolve, simulate
 from wamrc.experiments.schema import ControllerSpec, ExperimentError, ExperimentSpec, PlantSpec, ReferenceSpec
+from wamrc.experiments.verdict import EXIT_UNBOUNDED
 from wamrc.identification.excitation import ExcitationError, load_excitation
 from wamrc.identification.log import write_log
 from wamrc.identification.robot_file import load_robot
@@ -230,8 +232,12 @@ def main(args: argparse.Namespace) -> int:
                           args.controller_model, args.rotor_inertia, args.friction, args.velocity_cutoff,
                           args.position_noise, args.controller_drives, (args.kp, args.kd))
         collection = collect(robot, spec, noise, provenance(robot, args.excitation, spec, noise))
-    except (ExcitationError, ExperimentError, DivergedError, PlantError) as error:
+    except (ExcitationError, ExperimentError, PlantError) as error:
         raise input_error("collect", str(error)) from None
+    except DivergedError as error:
+        print(f"python -m wamrc collect: unbounded: {args.out}: {error}; nothing written (exit {EXIT_UNBOUNDED})",
+              file=sys.stderr)
+        return EXIT_UNBOUNDED
     for warning in limit_warnings(collection.rollout):
         warn("collect", f"{args.out}: {warning}")
     try:
