@@ -198,7 +198,12 @@ def _command_error(argv, capsys) -> str:
     (["tables", "--generated", "/nonexistent"], "tables: error: --generated: /nonexistent/manifest.json: missing"),
     (["render", "--duration", "-1"], "render: error: duration: must be at least one controller sample"),
     (["render", "--camera", "1,2"], "render: error: argument --camera: expected azimuth,elevation,distance"),
-    (["render", "--fps", "0"], "render: error: --fps must be positive"),
+    (["render", "--fps", "0"], "render: error: argument --fps: expected a positive number (finite), got '0'"),
+    (["render", "--fps", "1000"], "render: error: --fps must be at most 240, got 1000"),
+    (["render", "--duration", "1000", "--fps", "30"], "render: error: --duration 1000 s at --fps 30 makes 30000 "
+                                                      "frames, more than 20000"),
+    (["render", "--camera", "150,-12,0"], "render: error: --camera: the distance must be positive, got 0"),
+    (["render", "--out", "/dev/null"], "render: error: /dev/null: --out: exists and is not a folder"),
 ])
 def test_bad_command_line_is_a_one_line_error(argv, message, capsys):
     assert _command_error(argv, capsys).startswith(f"python -m wamrc {message}")

@@ -1,6 +1,11 @@
 """`python -m wamrc render`: render a Case 2 rollout of the WAM offscreen, as PNG frames (and
 an MP4 when ffmpeg is on PATH).
 
+Every option is checked before the rollout starts (frame size 16-4096 pixels, at most
+MAX_FPS frames per simulated second and MAX_FRAMES frames, a camera at a positive distance,
+--out a folder or a new path); the run's folder `--out/NAME` (frames/ and the MP4) is staged
+beside it and swapped in whole (gen.emit.folder.replace_folder), so a failure writes nothing.
+
 The rollout runs first (wamrc.experiments.case2, the same plant and controller as `case2`); its sampled
 joint angles are then replayed at the frame rate on the MJCF with its visual geoms (capsules
 between joint origins, no collision) and drawn by MuJoCo's offscreen Renderer. OpenGL comes
@@ -25,7 +30,8 @@ import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
 from gen.robot import load  # noqa: E402
-from wamrc.cli import comma_separated, input_error  # noqa: E402
+from gen.emit.folder import replace_folder  # noqa: E402
+from wamrc.cli import check_output_folder, comma_separated, input_error, number  # noqa: E402
 from wamrc.experiments.case2 import (  # noqa: E402
     add_experiment_arguments,
     experiment_from_arguments,
@@ -33,6 +39,10 @@ from wamrc.experiments.case2 import (  # noqa: E402
     run,
 )
 from wamrc.plant.simulator import Plant, PlantOptions  # noqa: E402
+
+
+MAX_FPS = 240.0
+MAX_FRAMES = 20_000
 
 
 def frame_indices(sample_count: int, sample_time: float, fps: float) -> np.ndarray:
@@ -82,7 +92,8 @@ def encode_video(frames_dir: Path, fps: float, path: Path) -> Path | None:
 
 def configure(parser: argparse.ArgumentParser) -> None:
     add_experiment_arguments(parser, trajectory="B", duration=20.0)
-    parser.add_argument("--fps", type=float, default=30.0, help="frames per simulated second (default 30)")
+    parser.add_argument("--fps", type=number(positive=True), default=30.0,
+                        help=f"frames per simulated second, at most {MAX_FPS:g} (default 30)")
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
     parser.add_argument("--camera", type=comma_separated(3, "azimuth,elevation,distance"),
@@ -95,15 +106,33 @@ def main(args: argparse.Namespace) -> int:
     for name in ("width", "height"):
         if not 16 <= getattr(args, name) <= 4096:
             raise input_error("render", f"--{name} must be within 16-4096, got {getattr(args, name)}")
-    if not args.fps > 0.0:
-        raise input_error("render", f"--fps must be positive, got {args.fps}")
+    if not args.fps <= MAX_FPS:
+        raise input_error("render", f"--fps must be at most {MAX_FPS:g}, got {args.fps:g}")
+    if not args.camera[2] > 0.0:
+        raise input_error("render", f"--camera: the distance must be positive, got {args.camera[2]:g}")
+    check_output_folder("render", args.out)
     experiment = experiment_from_arguments(args, "render")
+    if experiment.duration * args.fps > MAX_FRAMES:
+        raise input_error("render", f"--duration {experiment.duration:g} s at --fps {args.fps:g} makes "
+                          f"{experiment.duration * args.fps:.0f} frames, more than {MAX_FRAMES}")
     robot = load("wam7")
     rollout = run(experiment, robot, generated=load_generated(robot, None, "render"))
-    out_dir = args.out / experiment.name
     indices = frame_indices(len(rollout.time), rollout.sample_time, args.fps)
-    frames = render_frames(rollout.q, "wam7", out_dir / "frames", indices, args.width, args.height, args.camera)
-    video = encode_video(out_dir / "frames", args.fps, out_dir / f"{experiment.name}.mp4")
-    print(f"wrote {len(frames)} frames to {out_dir / 'frames'}/"
+    written: dict[str, object] = {}
+
+    def fill(staging: Path) -> None:
+        written["frames"] = render_frames(rollout.q, "wam7", staging / "frames", indices, args.width, args.height,
+                                          args.camera)
+        written["video"] = encode_video(staging / "frames", args.fps, staging / f"{experiment.name}.mp4")
+
+    out_dir = args.out / experiment.name
+    try:
+        replace_folder(out_dir, fill, lambda path: (path / "frames").is_dir())
+    except subprocess.CalledProcessError as error:
+        raise input_error("render", f"ffmpeg failed (exit status {error.returncode}); nothing written") from None
+    except OSError as error:
+        raise input_error("render", f"{out_dir}: --out: {error.strerror or error}") from None
+    video = out_dir / f"{experiment.name}.mp4" if written["video"] else None
+    print(f"wrote {len(written['frames'])} frames to {out_dir / 'frames'}/"
           + (f" and {video}" if video else " (no ffmpeg on PATH: no MP4)"))
     return 0
