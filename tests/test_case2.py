@@ -221,7 +221,7 @@ def test_case2_command_writes_metrics_and_figures(tmp_path):
     from wamrc.__main__ import main
 
     assert main(["case2", "--trajectory", "B", "--controller", "ct", "--duration", "0.5", "--out", str(tmp_path)]) == 0
-    folder = tmp_path / "B_ct_D0_d0=0_d1=0"
+    folder = tmp_path / "B_ct_D0_d0_0_d1_0"
     document = json.loads((folder / "metrics.json").read_text())
     assert document["run"]["plant_steps"] == 5000 and len(document["metrics"]["e_0"]) == 7
     assert {path.name for path in folder.glob("*.png")} == {"position.png", "error.png", "nu.png", "torque.png"}
@@ -259,7 +259,7 @@ def test_baseline_laws_replace_the_rc_on_its_joints():
     designed = (-4605.0, -163.0, 6379.0)
     gains = Experiment("A", "rc", gains=designed).loop_gains(7)
     assert (gains.rc_kp[1], gains.rc_kd[1], gains.rc_krc[1]) == designed
-    assert Experiment("A", "rc", gains=designed).name == "A_rc_D0_d0=0_d1=0_gains=-4605,-163,6379"
+    assert Experiment("A", "rc", gains=designed).name == "A_rc_D0_d0_0_d1_0_gains_-4605,-163,6379"
     with pytest.raises(ValueError, match="gains: need three finite numbers"):
         Experiment(gains=(1.0, float("inf"), 0.0))
 
@@ -347,7 +347,7 @@ def test_baseline_tables_list_every_controller_for_every_row(tmp_path):
     assert len(rows) == 1 + 7 * 120
     summary = tables.baselines_summary(results, 60.0, variants, load("wam7"))
     assert "equal stiffness: the thesis' RC below CT at its stiffness" in summary
-    assert "- A_ct_D3_d0=0_d1=0: joint 6 position 571 samples" in summary
+    assert "- A_ct_D3_d0_0_d1_0: joint 6 position 571 samples" in summary
     every = next(line for line in summary.splitlines() if line.startswith("| trajectory |"))
     assert all(f"joint {j}" in every for j in range(1, 8))
     assert summary.count("| A | D3 |") == len(variants)

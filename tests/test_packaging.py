@@ -50,7 +50,7 @@ def test_pyproject_lists_every_package_folder():
     setuptools = PYPROJECT["tool"]["setuptools"]
     found = {".".join(path.parent.relative_to(ROOT).parts)
              for top in ("gen", "wamrc") for path in (ROOT / top).rglob("__init__.py")}
-    found |= {"gen.robots", "gen.templates"}
+    found |= {"gen.robots", "gen.templates", "wamrc.experiments.files", "wamrc.identification.files"}
     assert set(setuptools["packages"]) == found
     assert setuptools["package-dir"] == {"gen.templates": "templates"}
     assert TEMPLATES_DIR == ROOT / "templates"

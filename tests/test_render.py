@@ -26,7 +26,7 @@ def test_render_writes_frames_of_the_moving_arm(tmp_path):
                "--width", "96", "--height", "72", "--out", str(tmp_path)]
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
-    frames = sorted((tmp_path / "A_rc_D0_d0=0_d1=0" / "frames").glob("frame*.png"))
+    frames = sorted((tmp_path / "A_rc_D0_d0_0_d1_0" / "frames").glob("frame*.png"))
     assert len(frames) == 4
     images = [np.asarray(Image.open(frame)) for frame in frames]
     assert all(image.shape == (72, 96, 3) for image in images)

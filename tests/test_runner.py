@@ -60,7 +60,7 @@ def test_the_recorded_case2_metrics_obey_their_physics():
     from wamrc.trajectories import trajectory_a, trajectory_b
 
     for key, metrics in RECORDED.items():
-        if key.endswith("_D0_d0=0_d1=0_2"):
+        if key.endswith("_D0_d0_0_d1_0_2"):
             assert max(max(metrics["e_0"]), max(metrics["u_0"])) <= 1e-12, key
     t = np.arange(17_000, 60_000) * 1e-3
     for name, trajectory in (("A", trajectory_a()), ("B", trajectory_b())):
@@ -68,9 +68,9 @@ def test_the_recorded_case2_metrics_obey_their_physics():
         assert needed[1] == pytest.approx(103.2 * math.pi, rel=1e-5)  # 0.3 (2 pi)^2 x 43 x 2 / pi
         moving = needed > 100.0
         for controller in ("rc", "ct"):
-            u = np.array(RECORDED[f"{name}_{controller}_D0_d0=0_d1=0_60"]["u_17"])
+            u = np.array(RECORDED[f"{name}_{controller}_D0_d0_0_d1_0_60"]["u_17"])
             assert np.all(np.abs(u[moving] / needed[moving] - 1.0) <= 2.5e-3), (name, controller)
-        rc, ct = (RECORDED[f"{name}_{c}_D0_d0=0_d1=0_60"]["e_17"][1] for c in ("rc", "ct"))
+        rc, ct = (RECORDED[f"{name}_{c}_D0_d0_0_d1_0_60"]["e_17"][1] for c in ("rc", "ct"))
         assert rc < 0.5 * ct
 
 
@@ -81,7 +81,7 @@ def test_thesis_files_are_case2(trajectory, controller):
     spec = load_experiment(f"thesis_{trajectory}_{controller}")
     spec = parse_experiment({**spec_to_toml(spec), "duration": 2.0})
     metrics = simulate(resolve(spec)).metrics()
-    recorded = RECORDED[f"{trajectory}_{controller}_D0_d0=0_d1=0_2"]
+    recorded = RECORDED[f"{trajectory}_{controller}_D0_d0_0_d1_0_2"]
     assert metrics["e_0"] == recorded["e_0"] and metrics["u_0"] == recorded["u_0"]
 
 
@@ -89,7 +89,7 @@ def test_thesis_files_are_case2(trajectory, controller):
 def test_case2_with_friction_and_description_is_recorded(trajectory):
     for controller in ("rc", "ct"):
         metrics = run(Experiment(trajectory, controller, "D3", (0.1, 0.1), 2.0)).metrics()
-        recorded = RECORDED[f"{trajectory}_{controller}_D3_d0=0.1_d1=0.1_2"]
+        recorded = RECORDED[f"{trajectory}_{controller}_D3_d0_0.1_d1_0.1_2"]
         assert metrics["e_0"] == recorded["e_0"] and metrics["u_0"] == recorded["u_0"]
 
 
@@ -98,7 +98,7 @@ def test_case2_with_friction_and_description_is_recorded(trajectory):
 def test_thesis_files_reproduce_case2_at_60_s(name):
     _, trajectory, controller = name.split("_")
     metrics = simulate(resolve(load_experiment(name))).metrics()
-    recorded = RECORDED[f"{trajectory}_{controller}_D0_d0=0_d1=0_60"]
+    recorded = RECORDED[f"{trajectory}_{controller}_D0_d0_0_d1_0_60"]
     assert {key: metrics[key] for key in recorded} == recorded
 
 

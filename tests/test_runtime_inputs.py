@@ -367,7 +367,7 @@ def test_shipped_names_are_listed_and_run_lists_only_experiments():
 def test_case2_plots_its_baselines(controller, tmp_path):
     status, _, stderr = run_command("case2", "--controller", controller, "--duration", "0.05", "--out", tmp_path)
     assert status == 0 and stderr == "", stderr
-    assert (tmp_path / f"A_{controller}_D0_d0=0_d1=0" / "torque.png").stat().st_size > 0
+    assert (tmp_path / f"A_{controller}_D0_d0_0_d1_0" / "torque.png").stat().st_size > 0
 
 
 def test_a_log_header_naming_a_huge_joint_is_refused_at_once(tmp_path):

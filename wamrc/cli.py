@@ -6,10 +6,11 @@ runs."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -120,6 +121,19 @@ def check_output_file(command: str, path: Path, flag: str = "--out") -> None:
     check_output_folder(command, path.parent if str(path.parent) else Path("."), flag)
 
 
-def progress_bar(total: int, label: str) -> tqdm:
-    """A tqdm bar on stderr for `total` units of work; silent for runs shorter than 1 s."""
-    return tqdm(total=total, desc=label, file=sys.stderr, delay=1.0, mininterval=0.2, leave=True)
+def progress_bar(total: int, label: str, unit: str = "it") -> tqdm:
+    """A tqdm bar on stderr for `total` units of work; silent for runs shorter than 1 s and when
+    stderr is not a terminal."""
+    return tqdm(total=total, desc=label, file=sys.stderr, delay=1.0, mininterval=0.2, leave=True, unit=unit,
+                disable=not sys.stderr.isatty())
+
+
+@contextlib.contextmanager
+def rollout_progress(command: str, nticks: int, sample_time: float) -> Iterator[Callable[[int], None]]:
+    """The progress callback of one rollout of `nticks` samples (`samples_done` -> a bar on stderr
+    counting simulated seconds), for runner.simulate(progress=...)."""
+    with progress_bar(round(nticks * sample_time), f"{command} rollout", unit="s") as bar:
+        def update(samples_done: int) -> None:
+            bar.update(round(samples_done * sample_time) - bar.n)
+
+        yield update

@@ -40,13 +40,14 @@ import argparse
 import dataclasses
 import sys
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from gen.robot import Robot, load
-from wamrc.cli import check_output_folder, comma_separated, input_error
+from wamrc.cli import check_output_folder, comma_separated, input_error, rollout_progress
 from wamrc.control.gains import THESIS_GAINS, RepetitiveGains
 from wamrc.control.linearization import DESCRIPTIONS, generated_folder, load_controller
 from wamrc.control.repetitive import SAMPLE_TIME, THESIS_DELAY
@@ -138,12 +139,12 @@ class Experiment:
 
     @property
     def name(self) -> str:
-        """A file-name-safe label, e.g. A_rc_D0_d0=0_d1=0 (the output folder of `case2`), with
-        _gains=KP,KD,KRC appended for other than the thesis' gains."""
+        """A file-name-safe label without '=' (the output folder of `case2`), e.g. A_rc_D0_d0_0_d1_0
+        or A_rc_D3_d0_0.1_d1_0.1, with _gains_KP,KD,KRC appended for other than the thesis' gains."""
         d0, d1 = self.friction
-        name = f"{self.trajectory}_{self.controller}_{self.description}_d0={d0:g}_d1={d1:g}"
+        name = f"{self.trajectory}_{self.controller}_{self.description}_d0_{d0:g}_d1_{d1:g}"
         if self.gains != (THESIS_GAINS.kp, THESIS_GAINS.kd, THESIS_GAINS.krc):
-            name += "_gains=" + ",".join(f"{g:.6g}" for g in self.gains)
+            name += "_gains_" + ",".join(f"{g:.6g}" for g in self.gains)
         return name
 
 
@@ -185,13 +186,14 @@ def simulate(robot: Robot, trajectory: JointTrajectory, repetitive_mask: np.ndar
 
 
 def run(experiment: Experiment, robot: Robot | None = None, *, engine: str = "c",
-        plant_options: PlantOptions = SIMULATION_OPTIONS, generated: str | Path | None = None) -> Rollout:
+        plant_options: PlantOptions = SIMULATION_OPTIONS, generated: str | Path | None = None,
+        progress: Callable[[int], None] | None = None) -> Rollout:
     """One thesis experiment on the WAM (or `robot`, which must have transmissions for d1 > 0),
-    through the experiment runner."""
+    through the experiment runner (`progress` as runner.simulate's)."""
     robot = robot if robot is not None else load("wam7")
     spec = experiment_spec(experiment, plant_options)
     rollout = runner_simulate(resolve(dataclasses.replace(spec, robot=robot.name), robot), engine=engine,
-                              generated=generated)
+                              generated=generated, progress=progress)
     rollout.experiment = experiment
     return rollout
 
@@ -258,7 +260,9 @@ def main(args: argparse.Namespace) -> int:
     robot = load("wam7")
     generated = load_generated(robot, args.generated, "case2")
     try:
-        rollout = run(experiment, robot, engine=args.engine, plant_options=options, generated=generated)
+        with rollout_progress("case2", round(experiment.duration / SAMPLE_TIME), SAMPLE_TIME) as progress:
+            rollout = run(experiment, robot, engine=args.engine, plant_options=options, generated=generated,
+                          progress=progress)
     except DivergedError as error:
         print(f"python -m wamrc case2: unbounded: {experiment.name}: {error}; nothing written (exit {EXIT_UNBOUNDED})",
               file=sys.stderr)

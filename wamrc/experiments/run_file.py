@@ -23,7 +23,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from wamrc.cli import check_output_folder, input_error, warn
+from wamrc.cli import check_output_folder, input_error, rollout_progress, warn
 from wamrc.control.firmware import ControllerError
 from wamrc.dynamics.generated import GeneratedCodeError
 from wamrc.experiments.outputs import report
@@ -70,7 +70,8 @@ def main(args: argparse.Namespace) -> int:
                 raise input_error(COMMAND, message + " (--require-as-built)")
             warn(COMMAND, message + "; the run may diverge")
     try:
-        rollout = simulate(resolved, engine=args.engine, generated=args.generated)
+        with rollout_progress(COMMAND, resolved.nticks, spec.sample_time) as progress:
+            rollout = simulate(resolved, engine=args.engine, generated=args.generated, progress=progress)
     except (ExperimentError, GeneratedCodeError, PlantError, ControllerError) as error:
         raise input_error(COMMAND, f"--generated: {error}" if isinstance(error, GeneratedCodeError) else str(error)) \
             from None

@@ -43,6 +43,7 @@ import io
 import math
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -621,9 +622,11 @@ def load_firmware(robot: Robot, precision: str = "double", generated: str | Path
 
 
 def simulate(resolved: Resolved, *, engine: str = "c", generated: str | Path | None = None,
-             initial: tuple[np.ndarray, np.ndarray] | None = None) -> Rollout:
+             initial: tuple[np.ndarray, np.ndarray] | None = None,
+             progress: Callable[[int], None] | None = None) -> Rollout:
     """One rollout of the resolved experiment from `initial` = (q0, qd0), by default on the
-    reference (q0 = r(0), qd0 = r'(0)). Raises DivergedError if MuJoCo diverges."""
+    reference (q0 = r(0), qd0 = r'(0)); `progress(samples_done)` is called every second of the
+    loop (of resolved.nticks samples). Raises DivergedError if MuJoCo diverges."""
     spec = resolved.spec
     check_engine(spec, engine)
     robot = resolved.robot
@@ -642,12 +645,12 @@ def simulate(resolved: Resolved, *, engine: str = "c", generated: str | Path | N
         controller = FirmwareController.load(folder) if drives else load_firmware(robot, spec.controller.precision,
                                                                                   generated)
         controller.init(controller_config(controller, resolved))
-        signals = run_closed_loop(plant, controller, reference, conditions)
+        signals = run_closed_loop(plant, controller, reference, conditions, progress)
         fault = int(signals["fault"].max())
     else:
         dynamics = CompiledDynamics.load(folder) if drives else load_dynamics(robot, generated)
         signals = run_python_loop(plant, FeedbackLinearization(dynamics, resolved.parameters),
-                                  _python_controller(resolved), reference, conditions)
+                                  _python_controller(resolved), reference, conditions, progress)
         fault = 0
     wall, cpu = time.perf_counter() - start, time.process_time() - start_cpu
     info = {"engine": engine, "cpu_time_s": cpu, "integrator": resolved.plant_options.integrator,

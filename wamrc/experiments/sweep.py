@@ -412,6 +412,20 @@ METRIC_LABELS = {"e_ss": "steady-state sum_j int |e_j| dt [rad s]", "e_peak": "s
                  "feedback": "sum_j int |u_j - r''_j| dt [rad/s]", "u_hf": "RMS of u above 50 Hz, largest joint [rad/s^2]"}
 
 
+DECADES_FOR_LOG = 1.0
+"""The box plot's y axis is logarithmic when the controllers' medians span more than this many
+decades (a linear axis would squash the smaller boxes to a line)."""
+
+
+def log_axis(data: list[list[float]]) -> bool:
+    """Whether box plots of `data` (one list of values per controller) need a log axis: every value
+    positive and the largest median over the smallest more than 10**DECADES_FOR_LOG."""
+    medians = [float(np.median(values)) for values in data if values]
+    if not medians or any(value <= 0 for values in data for value in values):
+        return False
+    return math.log10(max(medians) / min(medians)) > DECADES_FOR_LOG
+
+
 def _figures(rows: list[dict], controllers: list[str], folder: Path) -> None:
     from wamrc.experiments.figures import new_figure, save_figure
 
@@ -423,6 +437,8 @@ def _figures(rows: list[dict], controllers: list[str], folder: Path) -> None:
         figure, (box,) = new_figure(rows=1, title=f"{METRIC_LABELS[metric]}: box plot per controller", size=(8, 4.5))
         box.boxplot([d or [math.nan] for d in data], tick_labels=controllers, whis=(5, 95))
         box.set_ylabel(METRIC_LABELS[metric])
+        if log_axis(data):
+            box.set_yscale("log")
         save_figure(figure, folder / f"box_{metric}.png")
         figure, (hist,) = new_figure(rows=1, title=f"{METRIC_LABELS[metric]}: histogram", size=(8, 4.5))
         for name, values in zip(controllers, data):

@@ -60,6 +60,9 @@ typedef struct {
     /* outputs, nticks x ndof (fault: nticks) */
     double *q, *qd, *q_measured, *qd_measured, *nu, *tau, *tau_applied;
     int *fault;
+    /* optional: called with the number of samples done after every progress_every samples */
+    void (*progress)(int done);
+    int progress_every;
 } wamrc_loop;
 
 /* q_m, qd_m of sample k; v: the velocity estimator's state (v[k-1] in, v[k] out) */
@@ -157,6 +160,9 @@ int wamrc_closed_loop(mjModel *m, mjData *d, wamrc_loop *loop)
         loop->plant_step(m, d, loop->plant_steps[k], loop->step, loop->timer);
         if (d->warning[mjWARN_BADQACC].number > 0) {
             return k + 1;
+        }
+        if (loop->progress != NULL && loop->progress_every > 0 && (k + 1) % loop->progress_every == 0) {
+            loop->progress(k + 1);
         }
     }
     return 0;

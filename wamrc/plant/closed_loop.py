@@ -20,6 +20,7 @@ discretisation for a held input.)
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -75,6 +76,11 @@ class LoopConditions:
         return len(self.plant_steps)
 
 
+_PROGRESS = ctypes.CFUNCTYPE(None, ctypes.c_int)
+PROGRESS_EVERY = 1000
+"""Samples between two calls of a rollout's progress callback (1 s of a 1 kHz loop)."""
+
+
 class _Loop(ctypes.Structure):
     _fields_ = [
         ("ndof", ctypes.c_int), ("nticks", ctypes.c_int), ("plant_steps", _INTS),
@@ -89,6 +95,7 @@ class _Loop(ctypes.Structure):
         ("actuator_delay", ctypes.c_int),
         *((name, _DOUBLES) for name in SIGNALS),
         ("fault", _INTS),
+        ("progress", _PROGRESS), ("progress_every", ctypes.c_int),
     ]
 
 
@@ -100,10 +107,11 @@ def _doubles(array: np.ndarray) -> np.ndarray:
 
 
 def run_closed_loop(plant: Plant, controller: FirmwareController, reference: tuple[np.ndarray, np.ndarray, np.ndarray],
-                    conditions: LoopConditions) -> dict[str, np.ndarray]:
+                    conditions: LoopConditions, progress: Callable[[int], None] | None = None
+                    ) -> dict[str, np.ndarray]:
     """Run the initialised C `controller` for len(reference[0]) samples from the plant's current
     state; returns the K x N SIGNALS and the controller's fault code per sample ("fault").
-    Raises DivergedError."""
+    `progress(samples_done)` is called every PROGRESS_EVERY samples. Raises DivergedError."""
     if not controller.initialised:
         raise ValueError(f"{controller.name}_controller: init it before running the loop")
     function = load_library(SOURCE, ("-ffp-contract=off",)).wamrc_closed_loop
@@ -130,6 +138,7 @@ def run_closed_loop(plant: Plant, controller: FirmwareController, reference: tup
         estimate_velocity=int(conditions.velocity_filter is not None),
         velocity_filter=conditions.velocity_filter or 0.0, sample_time=conditions.sample_time,
         actuator_delay=conditions.actuator_delay, **pointer,
+        progress=_PROGRESS(progress) if progress is not None else _PROGRESS(), progress_every=PROGRESS_EVERY,
     )
     failed = function(plant.model._address, plant.data._address, ctypes.byref(loop))
     controller.samples = loop.controller_calls
@@ -178,7 +187,8 @@ class Sensor:
 
 def run_python_loop(plant: Plant, linearization: FeedbackLinearization, controller: Controller,
                     reference: tuple[np.ndarray, np.ndarray, np.ndarray],
-                    conditions: LoopConditions) -> dict[str, np.ndarray]:
+                    conditions: LoopConditions, progress: Callable[[int], None] | None = None
+                    ) -> dict[str, np.ndarray]:
     """The reference engine: `controller` (nu = step(r, rd, rdd, q_m, qd_m)) and the linearisation
     in Python around the same plant; the same SIGNALS as `run_closed_loop` (no "fault": the Python
     controllers have no supervisor). Raises DivergedError."""
@@ -204,4 +214,6 @@ def run_python_loop(plant: Plant, linearization: FeedbackLinearization, controll
         plant.step(signals["tau_applied"][k], int(conditions.plant_steps[k]))
         if plant.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number:
             raise DivergedError(k, float(np.sum(conditions.plant_steps[:k + 1])) * plant.timestep)
+        if progress is not None and (k + 1) % PROGRESS_EVERY == 0:
+            progress(k + 1)
     return signals
