@@ -128,6 +128,7 @@ def add_import_options(result: argparse.ArgumentParser) -> None:
 
 
 def import_options(args: argparse.Namespace) -> ImportOptions:
+    """The ImportOptions of the parsed import arguments (--tip, --base, --lock, ...)."""
     return ImportOptions(tip=args.tip, base=args.base, locks=tuple(args.lock), removed=tuple(args.remove),
                          convention=args.convention, name=args.name, exact_right_angles=args.exact_right_angles,
                          coulomb_width=args.coulomb_width)

@@ -41,6 +41,7 @@ def _c_digests(folder: Path) -> dict[str, str]:
 
 
 def main(argv: list[str] | None = None) -> None:
+    """`python -m gen.bench_import`: time each import command; prints the table."""
     parser = argparse.ArgumentParser(prog="python -m gen.bench_import", description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=5)
     args = parser.parse_args(argv)

@@ -38,11 +38,13 @@ class OneLineParser(argparse.ArgumentParser):
     """argparse with its errors on one line (`PROG: error: MESSAGE (PROG -h: usage)`), exit 2."""
 
     def error(self, message: str) -> NoReturn:
+        """Print the error on one line with the usage hint and exit 2."""
         print(f"{self.prog}: error: {one_line(message)} ({self.prog} -h: usage)", file=sys.stderr)
         sys.exit(2)
 
 
 def main(argv: list[str] | None = None) -> int:
+    """`python -m wamrc COMMAND ...`: dispatch to the command's module; returns its exit code."""
     parser = OneLineParser(prog="python -m wamrc", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
     for name, (module_name, help_text) in COMMANDS.items():

@@ -106,6 +106,7 @@ def rows(table: DhTable) -> list[dict[str, object]]:
 
 
 def gravity(table: DhTable) -> list[float]:
+    """The DH table's gravity vector for the robot file, with round-off-sized components set to 0."""
     magnitude = float(np.linalg.norm(table.gravity))
     return [0.0 if abs(g) <= ROUNDOFF * magnitude else tidy(g, magnitude) for g in table.gravity]
 

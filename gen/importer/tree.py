@@ -96,6 +96,7 @@ class Tree:
     warnings: tuple[RobotFileWarning, ...] = ()
 
     def error(self, element: str, reason: str) -> RobotFileError:
+        """A RobotFileError of the source file about `element` (e.g. "link 'base'")."""
         return RobotFileError(self.source, element, reason)
 
     def subtree(self, link: str) -> list[str]:
@@ -121,10 +122,12 @@ class Tree:
 
 
 def link_element(name: str) -> str:
+    """How messages name link `name`: "link 'name'"."""
     return f"link {name!r}"
 
 
 def joint_element(name: str) -> str:
+    """How messages name joint `name`: "joint 'name'"."""
     return f"joint {name!r}"
 
 
@@ -246,6 +249,7 @@ def unit_axis(source: Path, where: str, axis: np.ndarray) -> np.ndarray:
 # --- rigid transforms -------------------------------------------------------------------------
 
 def homogeneous(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    """The 4 x 4 homogeneous transform of a 3 x 3 rotation and a translation."""
     transform = np.eye(4)
     transform[:3, :3], transform[:3, 3] = rotation, translation
     return transform
@@ -264,5 +268,6 @@ def rotation_about(axis: np.ndarray, angle: float) -> np.ndarray:
 
 
 def inverse(transform: np.ndarray) -> np.ndarray:
+    """The inverse of a rigid homogeneous transform (R^T, -R^T t)."""
     rotation, translation = transform[:3, :3], transform[:3, 3]
     return homogeneous(rotation.T, -rotation.T @ translation)

@@ -152,9 +152,11 @@ class Controller(Protocol):
     """What the experiments drive: nu = step(r, r', r'', q, q') once per sample, and reset()."""
 
     def step(self, r: ArrayLike, rd: ArrayLike, rdd: ArrayLike, q: ArrayLike,
-             qd: ArrayLike) -> NDArray[np.float64]: ...
+             qd: ArrayLike) -> NDArray[np.float64]:
+        """nu[k] for the reference (r, r', r'') and the measured state (q, q')."""
 
-    def reset(self) -> None: ...
+    def reset(self) -> None:
+        """Back to the initial state."""
 
 
 class JointSwitch:

@@ -34,6 +34,7 @@ def _median_seconds(function, repeats: int) -> tuple[float, object]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """`python -m wamrc.design.bench`: time the design's checks; prints the table."""
     parser = argparse.ArgumentParser(prog="python -m wamrc.design.bench", description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=5, help="repetitions of the polynomial check (median)")
     parser.add_argument("--dense-repeats", type=int, default=1, help="repetitions of the dense solve")

@@ -57,6 +57,7 @@ its rounding-level value (which differs between machines) is not printed."""
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of `python -m wamrc design` to `parser`."""
     thesis = DesignSpec()
     parser.add_argument("--beta", type=float, default=thesis.beta,
                         help="required decay rate beta [1/s] (eq. 151; thesis 0.1)")
@@ -105,6 +106,7 @@ def _sample_times(text: str) -> tuple[float, ...]:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `python -m wamrc design` with the parsed `args`; returns the exit code."""
     with np.errstate(all="ignore"):  # a check that overflows fails with its own one-line reason
         return _main(args)
 

@@ -80,6 +80,7 @@ def stepping_ab(rounds: int) -> tuple[float, float, int]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """`python -m wamrc.experiments.bench_sweep`: time serial and parallel sweep rollouts; prints the table."""
     parser = argparse.ArgumentParser(prog="python -m wamrc.experiments.bench_sweep", description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=200)
     parser.add_argument("--duration", type=float, default=60.0)

@@ -657,6 +657,8 @@ class Baseline:
 
     def controller(self, channels: int, sample_time: float, delay: float = THESIS_DELAY,
                    cutoff: float = THESIS_CUTOFF) -> Controller:
+        """This baseline's controller over `channels` joints at `sample_time`: its RC (with `delay`
+        and `cutoff`) if it has RC gains, else CT with (kp, kd)."""
         if self.gains is not None:
             return RepetitiveController(self.gains, channels, delay, cutoff, sample_time)
         return ComputedTorque(kp=self.kp, kd=self.kd)
@@ -768,6 +770,7 @@ def run_repetitive_lmi(method: str = "guaranteed-cost") -> tuple[RepetitiveGains
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of `python -m wamrc case1` to `parser`."""
     parser.add_argument("--gains", choices=("thesis", "lmi", "as-built"), default="thesis",
                         help="thesis: reproduce Table 1 with the printed gains; lmi / as-built: also run "
                              "RC with that LMI design's gains, side by side (and in Figs. 9-11)")
@@ -779,6 +782,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `python -m wamrc case1` with the parsed `args`; returns the exit code."""
     from wamrc.design.lmi import DesignError
 
     check_output_folder("case1", args.out)

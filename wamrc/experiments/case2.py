@@ -245,6 +245,7 @@ def load_generated(robot: Robot, folder: str | None, command: str) -> Path:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of `python -m wamrc case2` to `parser`."""
     add_experiment_arguments(parser)
     add_plant_arguments(parser)
     parser.add_argument("--engine", choices=ENGINES, default="c", help="closed loop in C (default) or Python")
@@ -254,6 +255,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `python -m wamrc case2` with the parsed `args`; returns the exit code."""
     check_output_folder("case2", args.out)
     experiment = experiment_from_arguments(args, "case2")
     options = replace(SIMULATION_OPTIONS, integrator=args.integrator)

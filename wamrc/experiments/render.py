@@ -81,6 +81,7 @@ def encode_video(frames_dir: Path, fps: float, path: Path) -> Path | None:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of `python -m wamrc render` to `parser`."""
     add_experiment_arguments(parser, trajectory="B", duration=20.0)
     parser.add_argument("--fps", type=float, default=30.0, help="frames per simulated second (default 30)")
     parser.add_argument("--width", type=int, default=640)
@@ -92,6 +93,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `python -m wamrc render` with the parsed `args`; returns the exit code."""
     for name in ("width", "height"):
         if not 16 <= getattr(args, name) <= 4096:
             raise input_error("render", f"--{name} must be within 16-4096, got {getattr(args, name)}")

@@ -174,6 +174,7 @@ def _cell(row: dict, metric: str) -> str:
 
 def table_markdown(rows: dict, laws: tuple[Contender, ...], conditions: list[str], duration: float,
                    certificates: str) -> str:
+    """robustness.md: the gains, the certificates and one table per metric over conditions x controllers."""
     steady = 17.0 if duration > 17.0 else duration / 2
     names = [c.name for c in laws]
     gains = "; ".join(f"{c.name}: {_describe(c)}" for c in laws)
@@ -271,6 +272,7 @@ def certificates_markdown(laws: tuple[Contender, ...], conditions=CONDITIONS) ->
 
 
 def write_csv(rows: dict, laws: tuple[Contender, ...], conditions: list[str], path: Path) -> None:
+    """robustness.csv: one row per (condition, controller) with the summary metrics and the verdict."""
     stream = io.StringIO()
     writer = csv.writer(stream)
     writer.writerow(["condition", "controller", *SUMMARY, "bounded"])
@@ -362,6 +364,7 @@ def rounding_markdown(rows: dict, laws: tuple[Contender, ...], conditions: list[
 
 
 def plot_table(rows: dict, names: list[str], conditions: list[str], out: Path) -> list[Path]:
+    """One horizontal bar chart per metric over the conditions; returns the PNG paths."""
     paths = []
     for metric, title in METRIC_TITLES.items():
         figure, (ax,) = new_figure(rows=1, title=f"{title} per condition (WAM, trajectory B)", size=(12, 11))
@@ -383,6 +386,7 @@ def plot_table(rows: dict, names: list[str], conditions: list[str], out: Path) -
 
 
 def plot_mismatch(rows: dict, names: list[str], out: Path) -> Path:
+    """The steady-state error against the period mismatch, one line per controller (log axis); returns the PNG path."""
     figure, (ax,) = new_figure(rows=1, title="Steady-state Σ∫abs(e) against period mismatch (RC delay for L_Ref = 1 s)",
                                size=(9, 5))
     for name in names:
@@ -395,6 +399,7 @@ def plot_mismatch(rows: dict, names: list[str], out: Path) -> Path:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of `python -m wamrc robustness` to `parser`."""
     parser.add_argument("--duration", type=float, default=60.0, help="simulated time per rollout [s] (default 60)")
     parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
                         help="tcp://HOST:PORT of a Dask scheduler, or 'serial' (default: a LocalCluster)")
@@ -405,6 +410,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `python -m wamrc robustness` with the parsed `args`; returns the exit code."""
     if not 0.1 <= args.duration <= MAX_DURATION:
         raise input_error("robustness", f"--duration must be from 0.1 to {MAX_DURATION:g} s, got {args.duration:g}")
     if not 0 <= args.rounding <= MAX_ROUNDING:

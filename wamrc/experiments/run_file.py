@@ -37,6 +37,7 @@ COMMAND = "run"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of `python -m wamrc run` to `parser`."""
     parser.add_argument("experiment", metavar="EXPERIMENT.toml",
                         help=f"an experiment file, or a shipped one: {', '.join(shipped_experiments())}")
     parser.add_argument("--out", type=Path, default=Path("results/run"), help="output folder (default %(default)s)")
@@ -52,6 +53,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `python -m wamrc run` with the parsed `args`; returns the exit code."""
     check_output_folder(COMMAND, args.out)
     try:
         spec = load_experiment(args.experiment)

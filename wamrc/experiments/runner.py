@@ -97,6 +97,7 @@ class Gains:
     rc_krc: np.ndarray
 
     def as_dict(self) -> dict[str, list[float]]:
+        """The gains as lists, one value per joint, by field name."""
         return {f.name: getattr(self, f.name).tolist() for f in dataclasses.fields(self)}
 
 

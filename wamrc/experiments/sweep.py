@@ -294,10 +294,12 @@ class RunsFile:
         self._writer = csv.DictWriter(self._stream, self.columns, extrasaction="ignore")
 
     def write(self, row: dict) -> None:
+        """Append one run's row (floats as repr, so they read back exactly) and flush."""
         self._writer.writerow({key: repr(value) if isinstance(value, float) else value for key, value in row.items()})
         self._stream.flush()
 
     def close(self) -> None:
+        """Close the file."""
         self._stream.close()
 
 
@@ -451,6 +453,7 @@ def _figures(rows: list[dict], controllers: list[str], folder: Path) -> None:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of `python -m wamrc sweep` to `parser`."""
     parser.add_argument("sweep", type=Path, metavar="SWEEP.toml",
                         help=f"a sweep file, or a shipped one: {', '.join(shipped_sweeps())}")
     parser.add_argument("--runs", type=int, default=20, help="number of sampled runs N (default %(default)s)")
@@ -465,6 +468,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `python -m wamrc sweep` with the parsed `args`; returns the exit code."""
     if not 1 <= args.runs <= MAX_RUNS:
         raise input_error("sweep", f"--runs must be from 1 to {MAX_RUNS}, got {args.runs}")
     if not 0 <= args.seed < 2 ** 64:

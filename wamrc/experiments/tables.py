@@ -611,6 +611,7 @@ def _plot(runs: dict[str, Rollout], signal: str, joint: int, number: int, trajec
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of `python -m wamrc tables` to `parser`."""
     parser.add_argument("--duration", type=float, default=60.0, help="simulated time per rollout [s] (default 60)")
     parser.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                         help="worker processes (default %(default)s)")
@@ -623,6 +624,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `python -m wamrc tables` with the parsed `args`; returns the exit code."""
     if not STEADY_STATE_FROM < args.duration <= MAX_DURATION:
         raise input_error("tables", f"--duration must exceed {STEADY_STATE_FROM:g} s (the steady-state "
                           f"columns start there) and be at most {MAX_DURATION:g} s, got {args.duration:g}")

@@ -50,6 +50,7 @@ class LoopCertificate:
         return self.radius < 1.0
 
     def describe(self) -> str:
+        """One line: the law, its gains, the joints, the spectral radius and the verdict."""
         names = ("KP", "KD", "Krc") if self.law == "rc" else ("KP", "KD")
         gains = ", ".join(f"{name} = {value:.5g}" for name, value in zip(names, self.gains))
         joints = ", ".join(map(str, self.joints))

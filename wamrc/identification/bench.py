@@ -43,6 +43,7 @@ def best(function, repeat: int) -> tuple[float, object]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """`python -m wamrc.identification.bench`: time the identification's stages; prints the table."""
     parser = argparse.ArgumentParser(prog="python -m wamrc.identification.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="seconds of 1 kHz data (default %(default)s)")
     parser.add_argument("--repeat", type=int, default=3, help="runs per timing, the best is shown (default %(default)s)")

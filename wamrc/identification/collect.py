@@ -181,6 +181,7 @@ def _count(text: str) -> int | None:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of `python -m wamrc collect` to `parser`."""
     parser.add_argument("--robot", default="wam7", help="the simulated arm: a shipped robot, wam7_friction (the "
                                                         "identification study's true arm) or a robot-file path")
     parser.add_argument("--excitation", type=Path, required=True, help="EXC.toml of python -m wamrc excite")
@@ -215,6 +216,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `python -m wamrc collect` with the parsed `args`; returns the exit code."""
     check_output_file("collect", args.out)
     try:
         robot = load_robot(args.robot)

@@ -519,6 +519,7 @@ def _positive(kind: type):
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of `python -m wamrc excite` to `parser`."""
     parser.add_argument("--robot", default="wam7", help="a shipped robot or a robot-file path (default %(default)s)")
     parser.add_argument("--period", type=_positive(float), default=DEFAULT_PERIOD,
                         help="period of the series [s] (default %(default)g)")
@@ -536,6 +537,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `python -m wamrc excite` with the parsed `args`; returns the exit code."""
     check_output_file("excite", args.out)
     if not args.period <= MAX_PERIOD:
         raise input_error("excite", f"--period: at most {MAX_PERIOD:g} s, got {args.period:g}")

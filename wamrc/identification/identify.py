@@ -209,6 +209,7 @@ def header(identification: Identification) -> list[str]:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of `python -m wamrc identify` to `parser`."""
     parser.add_argument("--robot", required=True, metavar="NAME|FILE",
                         help="the robot file (nominal parameters): a shipped robot, wam7_friction or a path")
     parser.add_argument("--data", required=True, type=Path, metavar="RUN.csv", help="the measurement log")
@@ -240,6 +241,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `python -m wamrc identify` with the parsed `args`; returns the exit code."""
     check_output_file(COMMAND, args.out)
     try:
         identification, extras = _run(args)

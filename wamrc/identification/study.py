@@ -367,6 +367,7 @@ def write_outputs(out: Path, study: Study) -> list[Path]:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of `python -m wamrc identification-study` to `parser`."""
     parser.add_argument("--out", type=Path, default=Path("results/identification"),
                         help="folder of the report, numbers, figures and intermediate files (default %(default)s)")
     parser.add_argument("--quick", action="store_true",
@@ -374,6 +375,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `python -m wamrc identification-study` with the parsed `args`; returns the exit code."""
     check_output_folder(COMMAND, args.out)
     try:
         args.out.mkdir(parents=True, exist_ok=True)

@@ -170,6 +170,7 @@ class Sensor:
         self._estimate: np.ndarray | None = None
 
     def measure(self, k: int, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q_m, qd_m) of sample k from the true (q, qd): quantised, noisy, with the filtered or true velocity."""
         c = self.conditions
         position = np.where(self._quantised, c.resolution * np.floor(q / self._divisor + 0.5), q)
         q_m = position + c.position_noise[k]
