@@ -253,3 +253,26 @@ def test_a_wrong_generated_folder_is_a_one_line_error(make, message, tmp_path, c
     assert stop.value.code == 2
     assert stderr.startswith(f"python -m wamrc case2: error: --generated: {expected}") and stderr.count("\n") == 1
     assert not out.exists() and not cache.exists()
+
+
+def test_manifest_lists_every_tracked_file_by_type_and_excludes_nothing():
+    """MANIFEST.in includes by file type (no graft + global-exclude, whose unmatched patterns warn
+    on every build): every tracked file of the folders it names must match one of its lines."""
+    import fnmatch
+
+    lines = [line.split() for line in (ROOT / "MANIFEST.in").read_text().splitlines()
+             if line.strip() and not line.startswith("#")]
+    assert {words[0] for words in lines} <= {"include", "recursive-include"}
+    def matches(path: str) -> bool:
+        for command, *rest in lines:
+            if command == "include" and any(fnmatch.fnmatch(path, pattern) for pattern in rest):
+                return True
+            if command == "recursive-include" and path.startswith(rest[0] + "/") and \
+                    any(fnmatch.fnmatch(path.rsplit("/", 1)[1], pattern) for pattern in rest[1:]):
+                return True
+        return False
+    folders = ("templates", "generated", "tests", "docs", "examples", "mutation")
+    tracked = subprocess.run(["git", "ls-files", *folders], cwd=ROOT, capture_output=True, text=True).stdout.split()
+    if not tracked:
+        pytest.skip("not a git checkout")
+    assert [path for path in tracked if not matches(path)] == []

@@ -9,6 +9,7 @@ import json
 import math
 import subprocess
 import sys
+import time
 import tomllib
 from pathlib import Path
 
@@ -391,3 +392,43 @@ def test_run_command_writes_metrics_and_the_log(tmp_path):
     failed = subprocess.run([sys.executable, "-m", "wamrc", "run", str(bad)], capture_output=True, text=True)
     assert failed.returncode == 2 and failed.stderr.count("\n") == 1
     assert f"{bad}: robot: unknown robot" in failed.stderr
+
+
+@pytest.mark.parametrize("engine", ["c", "python"])
+def test_progress_is_reported_every_second_and_changes_nothing(engine):
+    """simulate(progress=...) is called with the samples done every PROGRESS_EVERY samples (the C
+    loop calls back into Python), and the rollout is bit-identical to one without it."""
+    spec = parse_experiment({**spec_to_toml(load_experiment("thesis_B_rc")), "duration": 2.5})
+    calls: list[int] = []
+    with_progress = simulate(resolve(spec), engine=engine, progress=calls.append)
+    assert calls == [1000, 2000]
+    without = simulate(resolve(spec), engine=engine)
+    assert np.array_equal(with_progress.q, without.q) and np.array_equal(with_progress.tau, without.tau)
+
+
+def test_the_rollout_bar_counts_simulated_seconds(monkeypatch, capsys):
+    import io
+
+    from wamrc import cli
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    stream = Terminal()
+    monkeypatch.setattr(sys, "stderr", stream)
+    with cli.rollout_progress("case2", 60_000, 1e-3) as update:
+        update(30_000)
+        time.sleep(1.1)  # the bar shows only runs longer than a second
+        update(60_000)
+    assert "case2 rollout" in stream.getvalue() and "60/60" in stream.getvalue()
+    quiet = io.StringIO()  # not a terminal: no bar
+    monkeypatch.setattr(sys, "stderr", quiet)
+    with cli.rollout_progress("case2", 60_000, 1e-3) as update:
+        update(60_000)
+    assert quiet.getvalue() == ""
+
+
+def test_case2_folder_names_have_no_equals_sign():
+    assert Experiment("A", "rc").name == "A_rc_D0_d0_0_d1_0"
+    assert "=" not in Experiment("B", "ct", description="D3", friction=(0.1, 0.1), gains=(-1.0, -2.0, 3.0)).name

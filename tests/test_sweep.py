@@ -240,3 +240,10 @@ def test_rounding_report_names_what_the_last_bits_change():
     assert "Bounded verdicts that change: b, RC." in text
     assert "RC-against-CT comparisons (steady-state ∫abs(e)) that change: a: RC against CT at RC." in text
     assert "Mismatch crossings that change: none." in text
+
+
+def test_box_plots_use_a_log_axis_when_the_medians_span_decades():
+    assert sweeping.log_axis([[1e-3, 2e-3], [0.5, 0.7]])            # RC's box would be a line on a linear axis
+    assert not sweeping.log_axis([[1.0, 2.0], [3.0, 5.0]])           # within a decade: linear
+    assert not sweeping.log_axis([[0.0, 1e-3], [1.0, 2.0]])          # a zero cannot be on a log axis
+    assert not sweeping.log_axis([[], [1.0]])
