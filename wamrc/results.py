@@ -61,8 +61,10 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-def git_commit(root: Path = ROOT) -> str | None:
-    """HEAD of the git checkout at `root`, with "+dirty" when tracked files are modified; None outside git."""
+def git_commit(root: Path | None = None) -> str | None:
+    """HEAD of the git checkout at `root` (default: this package's), with "+dirty" when tracked
+    files are modified; None outside git."""
+    root = root or ROOT
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
                                 check=True).stdout.strip()

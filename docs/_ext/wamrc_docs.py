@@ -43,7 +43,9 @@ class ResultsTable(SphinxDirective):
         body.extend(self.row([results.format_cell(cell) for cell in row]) for row in data["rows"])
         group += [head, body]
         note = nodes.paragraph(classes=["results-provenance"])
-        note += nodes.emphasis(text=results.provenance(data) + (" " + data["notes"] if data["notes"] else ""))
+        text = results.provenance(data) + (" " + data["notes"] if data["notes"] else "")
+        for index, part in enumerate(text.split("`")):  # `command` spans as literals
+            note += nodes.literal(text=part) if index % 2 else nodes.Text(part)
         return [table, note]
 
     @staticmethod
