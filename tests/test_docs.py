@@ -98,14 +98,15 @@ def test_the_docs_have_transcripts():
     assert {"getting-started.md", "bring-your-own-robot.md"} <= pages
 
 
-@pytest.mark.parametrize("steps", [steps for _, steps in TRANSCRIPTS], ids=[where for where, _ in TRANSCRIPTS])
-def test_transcript_runs_and_prints_what_the_page_shows(steps, tmp_path):
+def run_transcript(steps: list[tuple[str, list[str]]], folder: Path) -> None:
+    """Run each command in `folder`; AssertionError unless it exits 0 and prints the expected
+    lines in order (other lines may come between them)."""
     for name, stage in STAGED.items():
         if any(name in command for command, _ in steps):
-            stage(tmp_path)
+            stage(folder)
     environment = {**os.environ, "PYTHONPATH": str(ROOT)}
     for command, expected in steps:
-        result = subprocess.run(command, shell=True, cwd=tmp_path, capture_output=True, text=True, timeout=600,
+        result = subprocess.run(command, shell=True, cwd=folder, capture_output=True, text=True, timeout=600,
                                 env=environment)
         assert result.returncode == 0, f"$ {command}\n{result.stdout}\n{result.stderr}"
         printed = [line.rstrip() for line in result.stdout.splitlines()]
@@ -113,6 +114,25 @@ def test_transcript_runs_and_prints_what_the_page_shows(steps, tmp_path):
         for line in (line.rstrip() for line in expected if line.strip() != "..."):
             assert line in printed[position:], f"$ {command}: the page shows {line!r}; it printed:\n{result.stdout}"
             position = printed.index(line, position) + 1
+
+
+@pytest.mark.parametrize("steps", [steps for _, steps in TRANSCRIPTS], ids=[where for where, _ in TRANSCRIPTS])
+def test_transcript_runs_and_prints_what_the_page_shows(steps, tmp_path):
+    run_transcript(steps, tmp_path)
+
+
+@pytest.mark.parametrize("steps", [
+    [("echo one; echo two", ["two", "one"])],      # out of order
+    [("echo one", ["...", "three"])],              # not printed
+    [("false", [])],                               # fails
+])
+def test_a_wrong_transcript_fails(steps, tmp_path):
+    with pytest.raises(AssertionError):
+        run_transcript(steps, tmp_path)
+
+
+def test_a_transcript_may_leave_lines_out(tmp_path):
+    run_transcript([("echo one; echo two; echo three", ["one", "...", "three"])], tmp_path)
 
 
 def command_texts(page: Path) -> list[str]:
