@@ -250,14 +250,15 @@ def test_the_docstring_check_sees_a_missing_docstring(tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("builder", ["html", "doctest"])
-def test_the_site_builds_without_warnings(builder, tmp_path):
-    """The one command of docs/conf.py: no warning (-W), every internal reference resolves (-n);
-    the doctest builder runs every {testcode}/{doctest} block against its {testoutput}."""
-    result = subprocess.run([*BUILD, "-b", builder, "-d", str(tmp_path / "doctrees"), str(DOCS), str(tmp_path / builder)],
-                            cwd=ROOT, capture_output=True, text=True, timeout=1800,
-                            env={**os.environ, "PYTHONPATH": str(ROOT)})
-    assert result.returncode == 0, result.stderr[-4000:] + result.stdout[-2000:]
-    assert "WARNING" not in result.stderr and "ERROR" not in result.stderr, result.stderr
-    if builder == "html":
-        assert (tmp_path / "html" / "api" / "_generated" / "wamrc.results.html").is_file()
+def test_the_site_builds_without_warnings(tmp_path):
+    """The one command of docs/conf.py, both builders in turn (they share the autosummary stubs of
+    docs/api/_generated): no warning (-W), every internal reference resolves (-n), and the doctest
+    builder runs every {testcode}/{doctest} block against its {testoutput}."""
+    for builder in ("html", "doctest"):
+        result = subprocess.run([*BUILD, "-b", builder, "-d", str(tmp_path / "doctrees"), str(DOCS),
+                                 str(tmp_path / builder)], cwd=ROOT, capture_output=True, text=True, timeout=1800,
+                                env={**os.environ, "PYTHONPATH": str(ROOT)})
+        assert result.returncode == 0, result.stderr[-4000:] + result.stdout[-2000:]
+        assert "WARNING" not in result.stderr and "ERROR" not in result.stderr, result.stderr
+    assert (tmp_path / "html" / "api" / "_generated" / "wamrc.results.html").is_file()
+    assert "0 failures in tests" in (tmp_path / "doctest" / "output.txt").read_text()
