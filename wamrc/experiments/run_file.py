@@ -23,7 +23,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from wamrc.cli import check_output_folder, input_error, warn
+from wamrc.cli import check_output_folder, input_error, rollout_progress, warn
 from wamrc.control.firmware import ControllerError
 from wamrc.dynamics.generated import GeneratedCodeError
 from wamrc.experiments.outputs import report
@@ -37,6 +37,7 @@ COMMAND = "run"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of `python -m wamrc run` to `parser`."""
     parser.add_argument("experiment", metavar="EXPERIMENT.toml",
                         help=f"an experiment file, or a shipped one: {', '.join(shipped_experiments())}")
     parser.add_argument("--out", type=Path, default=Path("results/run"), help="output folder (default %(default)s)")
@@ -52,6 +53,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    """Run `python -m wamrc run` with the parsed `args`; returns the exit code."""
     check_output_folder(COMMAND, args.out)
     try:
         spec = load_experiment(args.experiment)
@@ -70,7 +72,8 @@ def main(args: argparse.Namespace) -> int:
                 raise input_error(COMMAND, message + " (--require-as-built)")
             warn(COMMAND, message + "; the run may diverge")
     try:
-        rollout = simulate(resolved, engine=args.engine, generated=args.generated)
+        with rollout_progress(COMMAND, resolved.nticks, spec.sample_time) as progress:
+            rollout = simulate(resolved, engine=args.engine, generated=args.generated, progress=progress)
     except (ExperimentError, GeneratedCodeError, PlantError, ControllerError) as error:
         raise input_error(COMMAND, f"--generated: {error}" if isinstance(error, GeneratedCodeError) else str(error)) \
             from None
