@@ -389,3 +389,32 @@ def test_cli_require_as_built_rejects_the_guaranteed_cost_design(capsys):
 def test_bad_as_built_inputs_name_the_field(kwargs, field):
     with pytest.raises(DesignError, match=f"^{field}:"):
         DesignSpec(**kwargs)
+
+
+def test_phase_one_margin_changes_sign_at_the_gains_true_decay_rate():
+    """Phase 1 (`_normalised_margin`) decides eq. 166's feasibility by its sign (module doc). With
+    Kbar fixed at the thesis' gains its sign change beta* lies at or below their true decay rate
+    (the rightmost characteristic root, check (a) by collocation: a certificate at beta implies
+    decay >= beta) and within 0.2 % of it (measured 0.12 %: the reduced Lyapunov-Krasovskii
+    certificate is nearly tight for this loop); on each side the conic solve agrees (certified
+    at 0.9 beta*, infeasible at 1.1 beta* with the margin in its message); with Y free the
+    margin at the thesis' beta is positive (the design exists)."""
+    import scipy.optimize
+
+    from wamrc.design.lmi import PHASE1_TOLERANCE, _normalised_margin, _Scaled
+    from wamrc.design.stability import check_gains as stability_check
+
+    def margin(beta, kbar=THESIS_GAINS.kbar):
+        spec = DesignSpec(beta=beta)
+        return _normalised_margin(spec, _Scaled.of(spec), kbar)
+
+    boundary = scipy.optimize.brentq(margin, 0.15, 0.3, xtol=1e-7)
+    decay = stability_check(THESIS_GAINS, LoopSpec.from_period()).decay_rate
+    assert decay * (1.0 - 2e-3) <= boundary <= decay
+    assert margin(0.9 * boundary) > PHASE1_TOLERANCE
+    certify_gains(THESIS_GAINS, DesignSpec(beta=0.9 * boundary))
+    outside = margin(1.1 * boundary)
+    assert outside < -PHASE1_TOLERANCE
+    with pytest.raises(DesignError, match=f"normalised margin is {outside:.1e} < 0"):
+        certify_gains(THESIS_GAINS, DesignSpec(beta=1.1 * boundary))
+    assert margin(0.1, None) > PHASE1_TOLERANCE

@@ -396,3 +396,82 @@ def test_sensitivity_is_the_closed_loop_response(implementation):
 def test_bad_implementations_name_the_field(kwargs, field):
     with pytest.raises(StabilityCheckError, match=f"^{field}:"):
         Implementation(**kwargs)
+
+
+@pytest.mark.parametrize("implementation, text", [
+    (Implementation(), "latency 1 sample, backward-difference velocity"),
+    (Implementation.thesis(), "latency 0 samples, exact velocity"),
+    (Implementation(latency=2, velocity="filtered", velocity_cutoff=50.0, sample_time=2e-3),
+     "Ts = 0.002 s, latency 2 samples, difference velocity low-passed at 50 Hz"),
+])
+def test_an_implementation_is_described_by_its_latency_estimator_and_rate(implementation, text):
+    """describe() names the loop as built as its docstring says (the label of every as-built
+    check in the design's errors, the CLI and the robustness tables): the latency with its
+    plural, the velocity estimator (and its cut-off), the sample time when it is the
+    implementation's own."""
+    assert implementation.describe() == text
+
+
+def test_meets_decay_is_the_growth_rate_against_beta_to_1e_9_relative():
+    """SampledCheck.meets_decay: the slowest mode decays at least at beta, to 1e-9 relative
+    (its docstring): a radius exactly e^(-beta Ts) meets beta, one whose decay rate is 1e-10
+    relative short meets it, 1e-8 short does not."""
+    loop, beta = LoopSpec(wc=20 * math.pi, delay=0.5), 0.25
+    for shortfall, meets in ((0.0, True), (1e-10, True), (1e-8, False), (-1e-3, True)):
+        radius = math.exp(-beta * (1.0 - shortfall) * loop.sample_time)
+        check = _check_with_radius(loop, radius)
+        assert check.meets_decay(beta) is meets, shortfall
+        assert check.growth_rate == pytest.approx(-beta * (1.0 - shortfall), rel=1e-12)
+
+
+def _check_with_radius(loop, radius):
+    from wamrc.design.stability import SampledCheck
+    return SampledCheck(implementation=Implementation.thesis(), loop=loop, radius=radius, dominant=complex(radius))
+
+
+@pytest.mark.parametrize("implementation", [
+    Implementation.thesis(), Implementation(),
+    Implementation(latency=2, velocity="filtered", velocity_cutoff=80.0),
+])
+def test_sampled_characteristic_polynomial_roots_are_the_state_matrix_eigenvalues(implementation):
+    """The module doc's p(z) = z^D c(z) - t(z): degree D + 3 + latency (+ 1 with an estimated
+    velocity), and its roots are the non-zero eigenvalues of the loop's explicit state matrix
+    (sampled_state_matrix, a dense solve at D = 30), to 1e-9 beyond modulus 0.6: the same
+    roots and eigenvalues there (a dense solve scatters the nilpotent delay lines' zero
+    eigenvalues to a circle of radius ~ eps^(1/D) ~ 0.3, which also blurs the roots near it)."""
+    from wamrc.design.stability import sampled_characteristic_polynomial
+    loop = LoopSpec(wc=20 * math.pi, delay=0.03)
+    polynomial = sampled_characteristic_polynomial(THESIS_GAINS, loop, implementation)
+    estimated = implementation.velocity != "exact"
+    assert polynomial.size - 1 == loop.delay_samples + 3 + implementation.latency + estimated
+    roots = np.roots(polynomial)
+    eigenvalues = np.linalg.eigvals(sampled_state_matrix(THESIS_GAINS, loop, implementation).toarray())
+    for root in roots[np.abs(roots) > 0.6]:
+        assert np.min(np.abs(eigenvalues - root)) <= 1e-9
+    assert np.sum(np.abs(roots) > 0.6) == np.sum(np.abs(eigenvalues) > 0.6) >= loop.delay_samples // 2
+    for eigenvalue in eigenvalues[np.abs(eigenvalues) > 0.6]:
+        assert np.min(np.abs(roots - eigenvalue)) <= 1e-9
+
+
+def test_computed_torque_radius_rejects_what_it_cannot_use():
+    """computed_torque_radius names a non-finite gain and a sample time that is not > 0."""
+    from wamrc.design.stability import computed_torque_radius
+    for kwargs, field in ((dict(kp=math.nan), "gains.kp"), (dict(kd=math.inf), "gains.kd"),
+                          (dict(sample_time=0.0), "sample_time"), (dict(sample_time=-1e-3), "sample_time")):
+        arguments = dict(kp=64.0, kd=16.0, sample_time=1e-3) | kwargs
+        with pytest.raises(StabilityCheckError, match=f"^{field}: "):
+            computed_torque_radius(**arguments)
+
+
+def test_computed_torque_radius_is_the_zoh_double_integrator_under_pd():
+    """Thesis loop (no latency, exact velocity): the CT error loop e'' = -KD e' - KP e sampled
+    through a ZOH has the characteristic polynomial det(zI - Ad + Bd [KP KD]) with
+    Ad = [[1, Ts], [0, 1]], Bd = [Ts^2/2, Ts] (an independent closed form); its radius is
+    computed_torque_radius's, also at the implementation's own sample time."""
+    from wamrc.design.stability import computed_torque_radius
+    for kp, kd, ts in ((64.0, 16.0, 1e-3), (11280.0, 303.0, 2e-3), (4e5, 30.0, 1e-3)):
+        ad, bd = np.array([[1.0, ts], [0.0, 1.0]]), np.array([[ts * ts / 2.0], [ts]])
+        expected = np.abs(np.linalg.eigvals(ad - bd @ np.array([[kp, kd]]))).max()
+        assert computed_torque_radius(kp, kd, ts) == pytest.approx(expected, rel=1e-12)
+        assert computed_torque_radius(kp, kd, 0.5e-3, Implementation(latency=0, velocity="exact", sample_time=ts)) \
+            == pytest.approx(expected, rel=1e-12)
