@@ -19,6 +19,7 @@ time).
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import json
 import os
 import shutil
@@ -80,6 +81,13 @@ def run_python(target: Target, copy: Path, only: str | None) -> list[dict]:
     environment = _environment(copy / "mutants" / "src")
     command = [sys.executable, "-P", "-m", "mutmut", "run", "--max-children", "1", *([only] if only else [])]
     subprocess.run(command, cwd=copy, env=environment, check=False)
+    return python_results(copy, only)
+
+
+def python_results(copy: Path, only: str | None) -> list[dict]:
+    """Every mutant mutmut lists in the scratch folder `copy` (name, status, diff); with
+    `only`, the unchecked ones left out."""
+    environment = _environment(copy / "mutants" / "src")
     listing = subprocess.run([sys.executable, "-P", "-m", "mutmut", "results", "--all", "true"], cwd=copy,
                              env=environment, capture_output=True, text=True, check=True).stdout
     results = []
@@ -88,12 +96,31 @@ def run_python(target: Target, copy: Path, only: str | None) -> list[dict]:
         if not name or (only is not None and status == "not checked"):
             continue
         diff = subprocess.run([sys.executable, "-P", "-m", "mutmut", "show", name], cwd=copy, env=environment,
-                              capture_output=True, text=True).stdout if status != "killed" else ""
+                              capture_output=True, text=True).stdout if status not in ("killed", "not checked") else ""
         results.append({"name": name, "kind": "python", "status": status,
                         "diff": "\n".join(diff.splitlines()[1:]).strip()})
     return results
 
 
+
+
+def recheck(results: list[dict], copy: Path, tests: list[str], only: str | None) -> None:
+    """Rerun each surviving Python mutant (its name matching `only`, if given) of an interrupted
+    or earlier run kept in `copy` against this working tree's `tests` (tests written since): the
+    mutant is selected in copy/mutants/src by MUTANT_UNDER_TEST, as mutmut selects it; a failing
+    test marks it killed (status "killed (rechecked)")."""
+    environment = dict(_environment(copy / "mutants" / "src"))
+    for result in results:
+        if result["status"] == "killed" or (only is not None and not fnmatch.fnmatch(result["name"], only)):
+            continue
+        environment["MUTANT_UNDER_TEST"] = result["name"]
+        completed = subprocess.run([sys.executable, "-P", "-m", "pytest", "-x", "-q", "-p", "no:xdist", "-p",
+                                    "no:cacheprovider", "-m", "not slow", *tests], cwd=ROOT, env=environment,
+                                   capture_output=True)
+        if completed.returncode == 1:  # a test failed (not a collection or usage error)
+            result["status"] = "killed"
+            result["recheck"] = " ".join(tests)
+        print(f"{result['name']}: {result['status']}", flush=True)
 
 
 def run_c(target: Target, copy: Path, limit: int | None) -> list[dict]:
@@ -131,24 +158,44 @@ def main(argv: list[str] | None = None) -> int:
                         help="only the Python mutants whose mutmut name matches GLOB, e.g. 'gen.recursive.x_rnea*' (smoke run)")
     parser.add_argument("--write", action="store_true", help="write the results of a --limit run too")
     parser.add_argument("--keep", type=Path, default=None, help="scratch folder to use and keep (default: a temporary one)")
+    parser.add_argument("--collect", type=Path, default=None, metavar="DIR",
+                        help="write the results of an interrupted Python run kept in DIR (--keep): its checked mutants, "
+                             "marked a partial run")
+    parser.add_argument("--recheck", nargs="+", default=None, metavar="TEST",
+                        help="with --collect: rerun the surviving mutants (those matching --only, if given) against "
+                             "these tests of the working tree")
     args = parser.parse_args(argv)
     target = TARGETS[args.module]
     start = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix=f"mutation-{args.module}-") as temporary:
-        copy = scratch_copy(args.keep or Path(temporary))
-        results = []
-        if target.python_files:
-            results += run_python(target, copy, args.only)
-        if target.c_files:
-            results += run_c(target, copy, args.limit)
-    elapsed = time.perf_counter() - start
+    if args.collect is not None:
+        listed = python_results(args.collect, None)
+        results = [r for r in listed if r["status"] != "not checked"]
+        if args.recheck:
+            previous = RESULTS / f"{args.module}.json"
+            if previous.exists() and json.loads(previous.read_text()).get("partial"):  # keep earlier rechecks
+                earlier = {m["name"]: m for m in json.loads(previous.read_text())["mutants"] if m.get("recheck")}
+                results = [earlier.get(r["name"], r) for r in results]
+            recheck(results, args.collect, args.recheck, args.only)
+        elapsed = time.time() - (args.collect / "pyproject.toml").stat().st_mtime  # written when the run began
+        args.only = args.only or "partial"
+    else:
+        with tempfile.TemporaryDirectory(prefix=f"mutation-{args.module}-") as temporary:
+            copy = scratch_copy(args.keep or Path(temporary))
+            results = []
+            if target.python_files:
+                results += run_python(target, copy, args.only)
+            if target.c_files:
+                results += run_c(target, copy, args.limit)
+        elapsed = time.perf_counter() - start
     killed = sum(result["status"] == "killed" for result in results)
     print(f"{args.module}: {killed} of {len(results)} mutants killed in {elapsed:.0f} s")
     smoke = args.limit is not None or args.only is not None
-    if not smoke or args.write:
+    if not smoke or args.write or args.collect is not None:
         record = {"module": args.module, "python_files": list(target.python_files), "c_files": list(target.c_files),
                   "tests": list(target.tests), "seconds": round(elapsed), "smoke": smoke,
                   "mutants": results}
+        if args.collect is not None:
+            record["partial"] = f"partial run: {len(results)} of {len(listed)} mutants checked, the run stopped"
         RESULTS.mkdir(exist_ok=True)
         (RESULTS / f"{args.module}.json").write_text(json.dumps(record, indent=1) + "\n")
         print(f"wrote {write_report()}")

@@ -34,7 +34,7 @@ def write_report() -> Path:
         survived = [m for m in mutants if m["status"] != "killed" and m["name"] not in arguments]
         counted = len(mutants) - len(equivalent)
         score = f"{100.0 * len(killed) / counted:.1f} %" if counted else "-"
-        smoke = " (smoke run)" if record.get("smoke") else ""
+        smoke = f" ({record['partial']})" if record.get("partial") else " (smoke run)" if record.get("smoke") else ""
         lines.append(f"| {record['module']}{smoke} | {len(mutants)} | {len(killed)} | {len(equivalent)} | "
                      f"{len(survived)} | {score} | {record['seconds']} |")
         section = [f"## {record['module']}{smoke}", "",

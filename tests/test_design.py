@@ -316,6 +316,15 @@ def test_guaranteed_cost_gains_are_rejected_in_the_loop_as_built():
         design_gains(DesignSpec(implementations=REAL_LOOPS))
 
 
+def test_a_rejecting_loop_at_the_specs_own_rate_is_named_with_it():
+    """A loop as built without its own sample time runs at the spec's loop.sample_time; the
+    rejection names that rate too (the same loop as REAL_LOOPS[0], the same message)."""
+    with pytest.raises(DesignError, match=(
+            r"^implementations: the guaranteed-cost gains .* are unstable in the loop as built with "
+            r"Ts = 0.001 s, latency 1 sample, backward-difference velocity \(spectral radius 1.00014544")):
+        design_gains(DesignSpec(implementations=(Implementation(),)))
+
+
 def test_as_built_design_is_certified_in_the_loops_as_built(as_built_design):
     """The as-built design at the thesis' settings: its gains decay at beta in continuous
     time (the delay equation) and in the thesis' sampled loop, and in each loop as built
@@ -418,3 +427,18 @@ def test_phase_one_margin_changes_sign_at_the_gains_true_decay_rate():
     with pytest.raises(DesignError, match=f"normalised margin is {outside:.1e} < 0"):
         certify_gains(THESIS_GAINS, DesignSpec(beta=1.1 * boundary))
     assert margin(0.1, None) > PHASE1_TOLERANCE
+
+
+def test_without_a_gain_margin_the_as_built_weight_is_the_least_that_decays_at_beta():
+    """gain_margin = 1 (no margin beyond stability): the as-built F is then decided by the decay
+    condition alone, the least F whose guaranteed-cost gains decay at beta in every loop as
+    built (least_input_weight's doc): the 500 Hz loop decays at exactly beta (to
+    MARGIN_TOLERANCE, measured 6e-15) and the 1 kHz one faster, and at F (1 - 1e-6) the
+    500 Hz loop decays slower than beta."""
+    design = design_gains(DesignSpec.as_built(gain_margin=1.0))
+    beta, loop = design.spec.beta, design.spec.loop
+    fast, slow = design.stability.as_built
+    assert -fast.growth_rate > beta + 0.1
+    assert abs(-slow.growth_rate - beta) <= MARGIN_TOLERANCE
+    smaller = design_gains(DesignSpec(input_weight=design.spec.input_weight * (1.0 - 1e-6)))
+    assert -sampled_check(smaller.gains, loop, REAL_LOOPS[1]).growth_rate < beta - 1e-7

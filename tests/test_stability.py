@@ -422,6 +422,12 @@ def test_meets_decay_is_the_growth_rate_against_beta_to_1e_9_relative():
         check = _check_with_radius(loop, radius)
         assert check.meets_decay(beta) is meets, shortfall
         assert check.growth_rate == pytest.approx(-beta * (1.0 - shortfall), rel=1e-12)
+    # at the edge itself ("at least"): a decay rate exactly beta (1 - 1e-9) meets beta
+    check = _check_with_radius(loop, 0.9999)
+    edge = -check.growth_rate / (1.0 - 1e-9)
+    edge = next(b for b in (edge, math.nextafter(edge, 0.0), math.nextafter(edge, 1.0))
+                if b * (1.0 - 1e-9) == -check.growth_rate)
+    assert check.meets_decay(edge) and not check.meets_decay(math.nextafter(edge, 1.0))
 
 
 def _check_with_radius(loop, radius):
