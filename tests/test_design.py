@@ -429,16 +429,23 @@ def test_phase_one_margin_changes_sign_at_the_gains_true_decay_rate():
     assert margin(0.1, None) > PHASE1_TOLERANCE
 
 
-def test_without_a_gain_margin_the_as_built_weight_is_the_least_that_decays_at_beta():
+@pytest.mark.parametrize("loops", [REAL_LOOPS, REAL_LOOPS[:1]], ids=["1kHz+500Hz", "1kHz"])
+def test_without_a_gain_margin_the_as_built_weight_is_the_least_that_decays_at_beta(loops):
     """gain_margin = 1 (no margin beyond stability): the as-built F is then decided by the decay
     condition alone, the least F whose guaranteed-cost gains decay at beta in every loop as
-    built (least_input_weight's doc): the 500 Hz loop decays at exactly beta (to
-    MARGIN_TOLERANCE, measured 6e-15) and the 1 kHz one faster, and at F (1 - 1e-6) the
-    500 Hz loop decays slower than beta."""
-    design = design_gains(DesignSpec.as_built(gain_margin=1.0))
+    built (least_input_weight's doc): the slowest loop (500 Hz of the two) decays at exactly
+    beta (to MARGIN_TOLERANCE; measured 6e-15) and any other faster, and at F (1 - 1e-6) the
+    slowest loop decays slower than beta. With the 1 kHz loop alone the guaranteed-cost gains
+    at F0 grow there by less than 1 1/s, and F still moves off F0."""
+    design = design_gains(DesignSpec.as_built(gain_margin=1.0, implementations=loops))
     beta, loop = design.spec.beta, design.spec.loop
-    fast, slow = design.stability.as_built
-    assert -fast.growth_rate > beta + 0.1
-    assert abs(-slow.growth_rate - beta) <= MARGIN_TOLERANCE
+    decays = [-check.growth_rate for check in design.stability.as_built]
+    slowest = int(np.argmin(decays))
+    assert abs(decays[slowest] - beta) <= MARGIN_TOLERANCE
+    assert all(decay > beta + 0.1 for i, decay in enumerate(decays) if i != slowest)
+    assert design.spec.input_weight > DesignSpec().input_weight
+    if len(loops) == 1:
+        at_f0 = sampled_check(design_gains(DesignSpec()).gains, loop, loops[0])
+        assert 0.0 < at_f0.growth_rate + beta < 1.0
     smaller = design_gains(DesignSpec(input_weight=design.spec.input_weight * (1.0 - 1e-6)))
-    assert -sampled_check(smaller.gains, loop, REAL_LOOPS[1]).growth_rate < beta - 1e-7
+    assert -sampled_check(smaller.gains, loop, loops[slowest]).growth_rate < beta - 1e-7
