@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 from mutation.c_mutator import mutants as c_mutants
-from mutation.report import RESULTS, write_report
+from mutation.report import RESULTS, equivalent_arguments, write_report
 from mutation.targets import TARGETS, Target
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -105,13 +105,16 @@ def python_results(copy: Path, only: str | None) -> list[dict]:
 
 
 def recheck(results: list[dict], copy: Path, tests: list[str], only: str | None) -> None:
-    """Rerun each surviving Python mutant (its name matching `only`, if given) of an interrupted
-    or earlier run kept in `copy` against this working tree's `tests` (tests written since): the
-    mutant is selected in copy/mutants/src by MUTANT_UNDER_TEST, as mutmut selects it; a failing
-    test marks it killed (status "killed (rechecked)")."""
+    """Rerun each surviving Python mutant (its name matching one of the comma-separated globs
+    `only`, if given) of an interrupted or earlier run kept in `copy` against this working
+    tree's `tests` (tests written since): the mutant is selected in copy/mutants/src by MUTANT_UNDER_TEST, as mutmut selects it; a failing
+    test marks it killed (and records the tests under "recheck"). Mutants argued equivalent are
+    skipped."""
     environment = dict(_environment(copy / "mutants" / "src"))
+    equivalent = equivalent_arguments()
     for result in results:
-        if result["status"] == "killed" or (only is not None and not fnmatch.fnmatch(result["name"], only)):
+        if (result["status"] == "killed" or result["name"] in equivalent
+                or (only is not None and not any(fnmatch.fnmatch(result["name"], glob) for glob in only.split(",")))):
             continue
         environment["MUTANT_UNDER_TEST"] = result["name"]
         completed = subprocess.run([sys.executable, "-P", "-m", "pytest", "-x", "-q", "-p", "no:xdist", "-p",
