@@ -173,13 +173,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.collect is not None:
         listed = python_results(args.collect, None)
         results = [r for r in listed if r["status"] != "not checked"]
+        previous = RESULTS / f"{args.module}.json"
+        if previous.exists() and json.loads(previous.read_text()).get("partial"):  # keep earlier rechecks
+            earlier = {m["name"]: m for m in json.loads(previous.read_text())["mutants"] if m.get("recheck")}
+            results = [earlier.get(r["name"], r) for r in results]
         if args.recheck:
-            previous = RESULTS / f"{args.module}.json"
-            if previous.exists() and json.loads(previous.read_text()).get("partial"):  # keep earlier rechecks
-                earlier = {m["name"]: m for m in json.loads(previous.read_text())["mutants"] if m.get("recheck")}
-                results = [earlier.get(r["name"], r) for r in results]
             recheck(results, args.collect, args.recheck, args.only)
-        elapsed = time.time() - (args.collect / "pyproject.toml").stat().st_mtime  # written when the run began
+        # the run's time: from its configuration (appended to pyproject.toml when it began) to the
+        # last result mutmut wrote (the .meta files)
+        last = max(path.stat().st_mtime for path in (args.collect / "mutants").rglob("*.meta"))
+        elapsed = last - (args.collect / "pyproject.toml").stat().st_mtime
         args.only = args.only or "partial"
     else:
         with tempfile.TemporaryDirectory(prefix=f"mutation-{args.module}-") as temporary:
