@@ -316,6 +316,15 @@ def test_guaranteed_cost_gains_are_rejected_in_the_loop_as_built():
         design_gains(DesignSpec(implementations=REAL_LOOPS))
 
 
+def test_a_rejecting_loop_at_the_specs_own_rate_is_named_with_it():
+    """A loop as built without its own sample time runs at the spec's loop.sample_time; the
+    rejection names that rate too (the same loop as REAL_LOOPS[0], the same message)."""
+    with pytest.raises(DesignError, match=(
+            r"^implementations: the guaranteed-cost gains .* are unstable in the loop as built with "
+            r"Ts = 0.001 s, latency 1 sample, backward-difference velocity \(spectral radius 1.00014544")):
+        design_gains(DesignSpec(implementations=(Implementation(),)))
+
+
 def test_as_built_design_is_certified_in_the_loops_as_built(as_built_design):
     """The as-built design at the thesis' settings: its gains decay at beta in continuous
     time (the delay equation) and in the thesis' sampled loop, and in each loop as built
@@ -389,3 +398,54 @@ def test_cli_require_as_built_rejects_the_guaranteed_cost_design(capsys):
 def test_bad_as_built_inputs_name_the_field(kwargs, field):
     with pytest.raises(DesignError, match=f"^{field}:"):
         DesignSpec(**kwargs)
+
+
+def test_phase_one_margin_changes_sign_at_the_gains_true_decay_rate():
+    """Phase 1 (`_normalised_margin`) decides eq. 166's feasibility by its sign (module doc). With
+    Kbar fixed at the thesis' gains its sign change beta* lies at or below their true decay rate
+    (the rightmost characteristic root, check (a) by collocation: a certificate at beta implies
+    decay >= beta) and within 0.2 % of it (measured 0.12 %: the reduced Lyapunov-Krasovskii
+    certificate is nearly tight for this loop); on each side the conic solve agrees (certified
+    at 0.9 beta*, infeasible at 1.1 beta* with the margin in its message); with Y free the
+    margin at the thesis' beta is positive (the design exists)."""
+    import scipy.optimize
+
+    from wamrc.design.lmi import PHASE1_TOLERANCE, _normalised_margin, _Scaled
+    from wamrc.design.stability import check_gains as stability_check
+
+    def margin(beta, kbar=THESIS_GAINS.kbar):
+        spec = DesignSpec(beta=beta)
+        return _normalised_margin(spec, _Scaled.of(spec), kbar)
+
+    boundary = scipy.optimize.brentq(margin, 0.15, 0.3, xtol=1e-7)
+    decay = stability_check(THESIS_GAINS, LoopSpec.from_period()).decay_rate
+    assert decay * (1.0 - 2e-3) <= boundary <= decay
+    assert margin(0.9 * boundary) > PHASE1_TOLERANCE
+    certify_gains(THESIS_GAINS, DesignSpec(beta=0.9 * boundary))
+    outside = margin(1.1 * boundary)
+    assert outside < -PHASE1_TOLERANCE
+    with pytest.raises(DesignError, match=f"normalised margin is {outside:.1e} < 0"):
+        certify_gains(THESIS_GAINS, DesignSpec(beta=1.1 * boundary))
+    assert margin(0.1, None) > PHASE1_TOLERANCE
+
+
+@pytest.mark.parametrize("loops", [REAL_LOOPS, REAL_LOOPS[:1]], ids=["1kHz+500Hz", "1kHz"])
+def test_without_a_gain_margin_the_as_built_weight_is_the_least_that_decays_at_beta(loops):
+    """gain_margin = 1 (no margin beyond stability): the as-built F is then decided by the decay
+    condition alone, the least F whose guaranteed-cost gains decay at beta in every loop as
+    built (least_input_weight's doc): the slowest loop (500 Hz of the two) decays at exactly
+    beta (to MARGIN_TOLERANCE; measured 6e-15) and any other faster, and at F (1 - 1e-6) the
+    slowest loop decays slower than beta. With the 1 kHz loop alone the guaranteed-cost gains
+    at F0 grow there by less than 1 1/s, and F still moves off F0."""
+    design = design_gains(DesignSpec.as_built(gain_margin=1.0, implementations=loops))
+    beta, loop = design.spec.beta, design.spec.loop
+    decays = [-check.growth_rate for check in design.stability.as_built]
+    slowest = int(np.argmin(decays))
+    assert abs(decays[slowest] - beta) <= MARGIN_TOLERANCE
+    assert all(decay > beta + 0.1 for i, decay in enumerate(decays) if i != slowest)
+    assert design.spec.input_weight > DesignSpec().input_weight
+    if len(loops) == 1:
+        at_f0 = sampled_check(design_gains(DesignSpec()).gains, loop, loops[0])
+        assert 0.0 < at_f0.growth_rate + beta < 1.0
+    smaller = design_gains(DesignSpec(input_weight=design.spec.input_weight * (1.0 - 1e-6)))
+    assert -sampled_check(smaller.gains, loop, loops[slowest]).growth_rate < beta - 1e-7
