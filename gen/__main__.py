@@ -22,7 +22,7 @@ from pathlib import Path
 
 from gen.emit import MANIFEST, PRECISIONS, check, emit, file_names, folder_name
 from gen.emit.c_code import describe_operations
-from gen.model import DERIVATIONS, QUANTITIES, TERMS, SymbolicModel, build_model
+from gen.model import DERIVATIONS, EXTENSIONS, QUANTITIES, TERMS, SymbolicModel, build_model
 from gen.robot import RobotFileError, load
 
 GENERATED_DIR = Path("generated")
@@ -35,7 +35,9 @@ def parser() -> argparse.ArgumentParser:
         description="Generate C99 and CasADi code for the dynamics tau = M(q) qdd + V(q, qd) + G(q) of a robot "
                     "described by a DH robot file: DIR/NAME/NAME_dynamics.{h,c}, the controller NAME_controller.{h,c}, one "
                     "NAME_QUANTITY.casadi per quantity (mass_matrix, coriolis, gravity, inverse_dynamics, coriolis_matrix, "
-                    "regressor, base_regressor; friction with --drives) and manifest.json.",
+                    "regressor, base_regressor; friction with --drives; forward_dynamics, mass_matrix_inverse, "
+                    "inverse_dynamics_derivatives, forward_dynamics_derivatives, link_poses, tool_pose, tool_jacobian, "
+                    "tool_jacobian_local, tool_jacobian_dot_qd) and manifest.json.",
         epilog="exit status: 0 written or up to date; 1 --check found differences; "
                "2 bad robot file, bad arguments or output folder not writable",
     )
@@ -134,7 +136,7 @@ def summary(folder: Path, name: str) -> list[str]:
     for quantity in operations:
         contents[f"{name}_{quantity}.casadi"] = describe_operations(operations[quantity])
     width = max(map(len, contents))
-    quantities = [quantity for quantity in (*QUANTITIES, *TERMS) if quantity in operations]
+    quantities = [quantity for quantity in (*QUANTITIES, *TERMS, *EXTENSIONS) if quantity in operations]
     return [f"{file_name:<{width}} {(folder / file_name).stat().st_size:>7} bytes  {contents[file_name]}"
             for file_name in file_names(name, quantities, manifest["sources"])]
 

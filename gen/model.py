@@ -12,8 +12,18 @@ gen.recursive for the algorithms and gen.trace for the reference).
 - "base_regressor" (q, qd, qdd) -> Yb, N x NBASE: tau (+ tau_f) = Yb beta, beta = K pi the base
   parameters (gen.base_parameters);
 - "friction" (qd) -> tau_f (only with the drives, when the file gives viscous or Coulomb
-  friction; gen.drives).
-The last four come with the recursive derivation only.
+  friction; gen.drives);
+- "forward_dynamics" (q, qd, tau) -> qdd = M^-1 (tau - V - G) and "mass_matrix_inverse" (q) ->
+  Minv, from M = L^T D L (gen.forward_dynamics);
+- "inverse_dynamics_derivatives" (q, qd, qdd) -> tau, dtau_dq, dtau_dqd and
+  "forward_dynamics_derivatives" (q, qd, tau) -> qdd, dqdd_dq, dqdd_dqd, Minv (= dqdd_dtau),
+  the values with their exact derivatives (gen.derivatives);
+- "link_poses" (q) -> T_links, the N link frames' 4x4 poses stacked (4N x 4); "tool_pose" (q) ->
+  T; "tool_jacobian" (q) -> T, J (6 x N geometric Jacobian, base-frame axes);
+  "tool_jacobian_local" (q) -> T, J (tool-frame axes); "tool_jacobian_dot_qd" (q, qd) ->
+  Jdot_qd (gen.frames; the tool is the robot file's [tool], the last link frame without one).
+Everything after the thesis' four quantities comes with the recursive derivation only. The
+forward dynamics' three functions need M(q) non-singular (see below).
 
 With numeric parameters the robot file's data are baked in as constants; with
 `runtime_parameters=True` the functions that depend on them take the parameter vector p
@@ -24,7 +34,7 @@ quantities from the literal U_ij trace formulas of eqs. 17-22 (gen.trace) instea
 Building the model also checks M(q) of the robot file's parameters at a few sampled
 configurations: an idealised robot may have a joint that moves no mass or inertia (M singular).
 Inverse dynamics (tau, M, V, G) is still exact; forward dynamics (M^-1) is not defined, so the
-model warns, naming the joint.
+model warns, naming the joint, and leaves out the functions that need M^-1 (FORWARD_DYNAMICS).
 """
 
 from __future__ import annotations
@@ -35,7 +45,7 @@ from typing import Any, Callable
 import casadi as ca
 import numpy as np
 
-from gen import recursive, trace
+from gen import derivatives, forward_dynamics, frames, recursive, trace
 from gen.base_parameters import BaseParameters, base_parameters, base_regressor, grouped_torque
 from gen.drives import Drives, drive_kinds, parameter_names, parameter_values
 from gen.robot import DRIVE_FIELDS, PARAMETERS_PER_LINK, Robot, RobotFileError, RobotFileWarning, raise_if_strict
@@ -46,19 +56,41 @@ QUANTITIES = ("mass_matrix", "coriolis", "gravity", "inverse_dynamics")
 """The thesis' quantities, which every derivation gives."""
 TERMS = ("coriolis_matrix", "regressor", "base_regressor", "friction")
 """The further model terms of the recursive derivation (friction: with the drives only)."""
+FORWARD_DYNAMICS = ("forward_dynamics", "mass_matrix_inverse", "forward_dynamics_derivatives")
+"""The functions that need M^-1: left out of a model whose M is singular."""
+DERIVATIVES = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives")
+KINEMATICS = ("link_poses", "tool_pose", "tool_jacobian", "tool_jacobian_local", "tool_jacobian_dot_qd")
+"""Frame kinematics: functions of q (and qd) only, which never take p."""
+EXTENSIONS = ("forward_dynamics", "mass_matrix_inverse", *DERIVATIVES, *KINEMATICS)
+"""The forward dynamics, the derivatives and the kinematics of the recursive derivation, in
+emission order after TERMS."""
 DERIVATIONS = ("recursive", "trace")
 SAMPLED_CONFIGURATIONS = 3  # seeded, inside the joint limits (or [-pi, pi])
 SINGULAR_TOLERANCE = 1e-12  # an eigenvalue of M at most this times the largest counts as zero
 OUTPUT_NAMES = {"mass_matrix": "M", "coriolis": "V", "gravity": "G", "inverse_dynamics": "tau",
-                "coriolis_matrix": "C", "regressor": "Y", "base_regressor": "Yb", "friction": "tau_f"}
+                "coriolis_matrix": "C", "regressor": "Y", "base_regressor": "Yb", "friction": "tau_f",
+                "forward_dynamics": "qdd", "mass_matrix_inverse": "Minv",
+                "inverse_dynamics_derivatives": ("tau", "dtau_dq", "dtau_dqd"),
+                "forward_dynamics_derivatives": ("qdd", "dqdd_dq", "dqdd_dqd", "Minv"),
+                "link_poses": "T_links", "tool_pose": "T", "tool_jacobian": ("T", "J"),
+                "tool_jacobian_local": ("T", "J"), "tool_jacobian_dot_qd": "Jdot_qd"}
+"""The output (or outputs, a tuple) of each quantity's Function."""
 INPUT_NAMES = {"mass_matrix": ("q",), "coriolis": ("q", "qd"), "gravity": ("q",),
                "inverse_dynamics": ("q", "qd", "qdd"), "coriolis_matrix": ("q", "qd"),
-               "regressor": ("q", "qd", "qdd"), "base_regressor": ("q", "qd", "qdd"), "friction": ("qd",)}
-PARAMETER_FREE = frozenset({"regressor", "base_regressor"})
-"""Functions that never take p: their outputs multiply the parameters."""
-MATRIX_OUTPUTS = frozenset({"M", "C", "Y", "Yb"})
+               "regressor": ("q", "qd", "qdd"), "base_regressor": ("q", "qd", "qdd"), "friction": ("qd",),
+               "forward_dynamics": ("q", "qd", "tau"), "mass_matrix_inverse": ("q",),
+               "inverse_dynamics_derivatives": ("q", "qd", "qdd"), "forward_dynamics_derivatives": ("q", "qd", "tau"),
+               "link_poses": ("q",), "tool_pose": ("q",), "tool_jacobian": ("q",), "tool_jacobian_local": ("q",),
+               "tool_jacobian_dot_qd": ("q", "qd")}
+PARAMETER_FREE = frozenset({"regressor", "base_regressor", *KINEMATICS})
+"""Functions that never take p: the regressors' outputs multiply the parameters, the
+kinematics do not depend on them."""
+MATRIX_OUTPUTS = frozenset({"M", "C", "Y", "Yb", "Minv", "dtau_dq", "dtau_dqd", "dqdd_dq", "dqdd_dqd", "T_links",
+                            "T", "J"})
 """Outputs that are matrices whatever their size (M is 1 x 1 at one DOF); the others with one
 column are vectors."""
+STACKED_TRANSFORMS = frozenset({"T_links"})
+"""Outputs that stack N 4x4 transforms (4N x 4): arrays of shape [N, 4, 4] in C and Python."""
 
 
 @dataclass(frozen=True)
@@ -130,26 +162,70 @@ def build_model(robot: Robot, runtime_parameters: bool = False, strict: bool = F
     model_drives = Drives.of(robot, p) if drives else None
     if model_drives is not None and model_drives.has_friction:
         outputs["friction"] = ca.vertcat(*model_drives.friction([qd[k] for k in range(n)], ca.tanh))
-    symbols_by_name = {"q": q, "qd": qd, "qdd": qdd}
+    symbols = {"q": q, "qd": qd, "qdd": qdd, "tau": ca.SX.sym("tau", n), "p": p_sym}
     prefix = model_name(robot, runtime_parameters, drives, derivation)
-    functions = {}
-    for quantity in (*QUANTITIES, *TERMS):
-        if quantity not in outputs:
-            continue
-        args = [(name, symbols_by_name[name]) for name in INPUT_NAMES[quantity]]
-        if runtime_parameters and quantity not in PARAMETER_FREE:
-            args.append(("p", p_sym))
-        expression = ca.cse(ca.densify(ca.SX(outputs[quantity])))
-        functions[quantity] = ca.Function(
-            f"{prefix}_{quantity}", [value for _, value in args], [expression],
-            [name for name, _ in args], [OUTPUT_NAMES[quantity]],
-        )
+    functions = {quantity: _function(prefix, quantity, outputs[quantity], symbols, runtime_parameters)
+                 for quantity in (*QUANTITIES, *TERMS) if quantity in outputs}
     parameters = [values] if runtime_parameters else []
-    warnings = robot.warnings + singular_mass_matrix(robot, lambda q: functions["mass_matrix"](q, *parameters))
+    singular = singular_mass_matrix(robot, lambda q: functions["mass_matrix"](q, *parameters))
+    warnings = robot.warnings + singular
     if "base_regressor" in functions:
         warnings += base_parameters(robot, drives).warnings
     raise_if_strict(warnings, strict)
+    if derivation == "recursive":
+        extensions = _extensions(robot, p, drives, symbols, forward=not singular)
+        functions.update((quantity, _function(prefix, quantity, extensions[quantity], symbols, runtime_parameters))
+                         for quantity in EXTENSIONS if quantity in extensions)
     return SymbolicModel(robot, runtime_parameters, functions, warnings, drives, derivation)
+
+
+def _function(prefix: str, quantity: str, outputs: ca.SX | tuple[ca.SX, ...], symbols: dict[str, ca.SX],
+              runtime_parameters: bool) -> ca.Function:
+    """The Function PREFIX_QUANTITY of `outputs` (one expression, or one per name of
+    OUTPUT_NAMES[quantity], CSE'd together), inputs INPUT_NAMES[quantity] (and p)."""
+    names = INPUT_NAMES[quantity] + (("p",) if runtime_parameters and quantity not in PARAMETER_FREE else ())
+    output_names = OUTPUT_NAMES[quantity] if isinstance(OUTPUT_NAMES[quantity], tuple) else (OUTPUT_NAMES[quantity],)
+    expressions = outputs if isinstance(outputs, tuple) else (outputs,)
+    dense = ca.cse([ca.densify(ca.SX(expression)) for expression in expressions])
+    return ca.Function(f"{prefix}_{quantity}", [symbols[name] for name in names], list(dense), list(names),
+                       list(output_names))
+
+
+def _extensions(robot: Robot, p: list[Any], drives: bool, symbols: dict[str, ca.SX],
+                forward: bool) -> dict[str, ca.SX | tuple[ca.SX, ...]]:
+    """The expressions of EXTENSIONS (without FORWARD_DYNAMICS unless `forward`): the forward
+    dynamics from M = L^T D L and the bias V + G (gen.forward_dynamics), the derivatives
+    (gen.derivatives) and the frame kinematics (gen.frames)."""
+    n = robot.ndof
+    q, qd, qdd, tau = (symbols[name] for name in ("q", "qd", "qdd", "tau"))
+    states, bodies, rotor, _ = _model_parts(robot, p, drives, q)
+    gravity = tuple(float(g) for g in robot.gravity)
+    qd_list = [qd[k] for k in range(n)]
+    torque = ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd_list, [qdd[k] for k in range(n)], gravity, rotor))
+    dtau_dq = derivatives.forward_mode_jacobian(torque, q)
+    dtau_dqd = 2.0 * _matrix(recursive.coriolis_matrix(states, bodies, qd_list))
+    tool, jacobian = frames.tool_jacobian(robot, q)
+    result: dict[str, ca.SX | tuple[ca.SX, ...]] = {
+        "inverse_dynamics_derivatives": (torque, dtau_dq, dtau_dqd),
+        "link_poses": ca.vertcat(*frames.link_poses(robot, q)),
+        "tool_pose": frames.tool_pose(robot, q),
+        "tool_jacobian": (tool, jacobian),
+        "tool_jacobian_local": (tool, frames.in_tool_frame(tool, jacobian)),
+        "tool_jacobian_dot_qd": frames.jacobian_derivative_times_velocity(jacobian, q, qd),
+    }
+    if forward:
+        bias = recursive.inverse_dynamics(states, bodies, qd_list, [0.0] * n, gravity, rotor)
+        mass = recursive.mass_matrix(states, bodies, rotor)
+        acceleration, factors = forward_dynamics.forward_dynamics(mass, bias, [tau[k] for k in range(n)])
+        inverse = _matrix(forward_dynamics.inverse(factors))
+        qdd_value = ca.vertcat(*acceleration)
+        at_acceleration = derivatives.substitute(dtau_dq, qdd, acceleration)
+        result.update({
+            "forward_dynamics": qdd_value,
+            "mass_matrix_inverse": inverse,
+            "forward_dynamics_derivatives": (qdd_value, -(inverse @ at_acceleration), -(inverse @ dtau_dqd), inverse),
+        })
+    return result
 
 
 def _model_parts(robot: Robot, p: list[Any], drives: bool, q: ca.SX, fold_rotors: bool = True):
@@ -230,7 +306,8 @@ def singular_mass_matrix(robot: Robot, mass_matrix: Callable[[np.ndarray], Any])
         eigenvalues, vectors = np.linalg.eigh(matrix[np.ix_(live, live)])
         projector_diagonal = (vectors[:, eigenvalues <= threshold] ** 2).sum(axis=1)
         together.update(int(live[j]) + 1 for j in np.flatnonzero(projector_diagonal > 1e-6))
-    consequence = "M(q) is singular; inverse dynamics is valid, forward dynamics (M^-1) is not"
+    consequence = ("M(q) is singular; inverse dynamics is valid, forward dynamics (M^-1) is not (its functions are "
+                   f"not generated: {', '.join(FORWARD_DYNAMICS)})")
     warnings = [RobotFileWarning(str(robot.source), f"link[{joint}].joint",
                                  f"joint {joint} moves no mass or inertia: {consequence}") for joint in sorted(alone)]
     if together - alone:

@@ -34,6 +34,9 @@ ROBOTS_DIR = Path(__file__).parent / "robots"
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]*\Z")
 CONVENTIONS = ("standard", "modified")
 JOINT_TYPES = ("revolute", "prismatic")
+TOOL_FIELDS = ("xyz", "rpy")
+"""The optional [tool] table: the tool frame's origin [m] and roll, pitch, yaw [rad] in the last
+link frame (URDF's <origin xyz rpy> convention: R = Rz(yaw) Ry(pitch) Rx(roll))."""
 ANGLE_PATTERN = re.compile(r"\s*([+-]?)\s*(?:(\d+)\s*\*\s*)?pi\s*(?:/\s*(\d+))?\s*\Z")
 BARE_KEY = re.compile(r"[A-Za-z0-9_-]+\Z")  # a key echoed without quotes
 ANGLE_DIGITS = 9  # k and n of "k*pi/n" have at most this many digits
@@ -156,6 +159,24 @@ class Link:
 
 
 @dataclass(frozen=True)
+class Tool:
+    """The tool frame: a fixed transform after the last link frame, T = Tr(xyz) Rz(yaw) Ry(pitch)
+    Rx(roll) (the robot file's [tool]; the identity when it has none). Angles are exact SymPy
+    numbers like the DH angles, so "pi/2" gives exact zeros and ones."""
+
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[sp.Expr, sp.Expr, sp.Expr] = (sp.Integer(0), sp.Integer(0), sp.Integer(0))
+
+    def rotation(self) -> tuple[tuple[float, float, float], ...]:
+        """The 3x3 rotation Rz(yaw) Ry(pitch) Rx(roll) as rows, from exact cosines and sines."""
+        (cr, sr), (cp, sp_), (cy, sy) = ((sp.cos(angle), sp.sin(angle)) for angle in self.rpy)
+        rows = ((cy * cp, cy * sp_ * sr - sy * cr, cy * sp_ * cr + sy * sr),
+                (sy * cp, sy * sp_ * sr + cy * cr, sy * sp_ * cr - cy * sr),
+                (-sp_, cp * sr, cp * cr))
+        return tuple(tuple(float(sp.N(entry, 20)) for entry in row) for row in rows)
+
+
+@dataclass(frozen=True)
 class Robot:
     """A validated robot file. `gravity` is the gravitational acceleration in the base frame;
     `coulomb_width` [rad/s or m/s] the width of the smooth sign function of Coulomb friction
@@ -169,6 +190,7 @@ class Robot:
     sha256: str = field(compare=False)
     warnings: tuple[RobotFileWarning, ...] = field(default=(), compare=False)
     coulomb_width: float | None = None
+    tool: Tool = field(default_factory=lambda: Tool())
 
     @property
     def ndof(self) -> int:
@@ -237,7 +259,7 @@ def _file_kind(mode: int) -> str:
 
 def _parse(path: Path, data: dict, sha256: str) -> Robot:
     fields = _Fields(path)
-    known = {"name", "convention", "gravity", "link", "coulomb_width"}
+    known = {"name", "convention", "gravity", "link", "coulomb_width", "tool"}
     fields.no_unknown(data, known, "")
     name = fields.string(data, "name")
     if len(name) > NAME_MAX_LENGTH:
@@ -261,7 +283,21 @@ def _parse(path: Path, data: dict, sha256: str) -> Robot:
     size = _size(links)
     for i, link in enumerate(links):
         _check_link(fields, link, f"link[{i + 1}]", size)
-    return Robot(name, convention, gravity, links, path, sha256, tuple(fields.warnings), coulomb_width)
+    tool = _parse_tool(fields, data["tool"]) if "tool" in data else Tool()
+    return Robot(name, convention, gravity, links, path, sha256, tuple(fields.warnings), coulomb_width, tool)
+
+
+def _parse_tool(fields: _Fields, table: object) -> Tool:
+    """The [tool] table: xyz [m] and rpy [rad, numbers or 'k*pi/n'], each optional (zero)."""
+    if not isinstance(table, dict):
+        raise RobotFileError(fields.path, "tool", f"must be a table ([tool]), got {type(table).__name__}")
+    fields.no_unknown(table, set(TOOL_FIELDS), "tool")
+    xyz = fields.vector(table, "xyz", 3, "tool") if "xyz" in table else Tool.xyz
+    rpy = fields.angles(table, "rpy", 3, "tool") if "rpy" in table else Tool.rpy
+    if math.hypot(*xyz) > LONGEST_LINK:
+        fields.warn("tool.xyz", f"{math.hypot(*xyz):.6g} m from the last link frame is longer than {LONGEST_LINK:g} m "
+                                "(a length in mm?)")
+    return Tool(xyz, rpy)
 
 
 def _parse_link(fields: _Fields, row: dict, where: str) -> Link:
@@ -421,6 +457,14 @@ class _Fields:
         if not isinstance(value, list) or len(value) != size:
             raise RobotFileError(self.path, _dotted(where, key), f"must be a list of {size} numbers")
         return tuple(self._finite(item, _dotted(where, f"{key}[{k}]")) for k, item in enumerate(value))
+
+    def angles(self, table: dict, key: str, size: int, where: str = "") -> tuple[sp.Expr, ...]:
+        """A list of `size` angles, each read like `angle`."""
+        value = self._get(table, key, where)
+        if not isinstance(value, list) or len(value) != size:
+            raise RobotFileError(self.path, _dotted(where, key), f"must be a list of {size} angles "
+                                                                 "(numbers in rad or 'k*pi/n' strings)")
+        return tuple(self.angle({f"{key}[{k}]": item}, f"{key}[{k}]", where) for k, item in enumerate(value))
 
     def angle(self, table: dict, key: str, where: str = "") -> sp.Expr:
         """A number (rad), or an exact string 'k*pi/n' such as '-pi/2', 'pi', '3*pi/4'.

@@ -27,7 +27,9 @@ from gen.__main__ import GENERATED_DIR
 from gen.emit import check, emit, file_names, write_generated
 from gen.emit.c_code import c_function
 from gen.emit.instructions import UnsupportedOperation, c_literal, translate
-from gen.model import INPUT_NAMES, MATRIX_OUTPUTS, OUTPUT_NAMES, PARAMETER_FREE, QUANTITIES, build_model
+from gen.emit.units import group_of
+from gen.model import (INPUT_NAMES, MATRIX_OUTPUTS, OUTPUT_NAMES, PARAMETER_FREE, QUANTITIES, STACKED_TRANSFORMS,
+                       build_model)
 from gen.opcount import count_operations
 from gen.robot import load
 from wamrc.dynamics.compiled import STRICT_FLAGS, CompiledDynamics, CompileError
@@ -73,7 +75,7 @@ def load_casadi(folder: Path, quantity: str) -> ca.Function:
 def random_states(ndof: int, seed: int):
     rng = np.random.default_rng(seed)
     for _ in range(STATES):
-        yield {name: rng.uniform(-2.0, 2.0, ndof) for name in ("q", "qd", "qdd")}
+        yield {name: rng.uniform(-2.0, 2.0, ndof) for name in ("q", "qd", "qdd", "tau")}
 
 
 def assert_relative(actual: np.ndarray, expected: np.ndarray, rtol: float = 1e-12) -> None:
@@ -82,11 +84,25 @@ def assert_relative(actual: np.ndarray, expected: np.ndarray, rtol: float = 1e-1
     np.testing.assert_allclose(actual, expected, rtol=rtol, atol=rtol * scale)
 
 
-def casadi_value(function: ca.Function, **values) -> np.ndarray:
-    """The Function's output at the named inputs: an N x N matrix for M, a vector otherwise."""
-    (output,) = function.name_out()
-    value = np.asarray(function(**{name: values[name] for name in function.name_in()})[output])
-    return value if output in MATRIX_OUTPUTS else value.reshape(-1)
+def casadi_value(function: ca.Function, **values) -> np.ndarray | tuple[np.ndarray, ...]:
+    """The Function's output at the named inputs, as the compiled kernel returns it: a matrix
+    for M (and every gen.model.MATRIX_OUTPUTS), N 4x4 transforms for T_links, a vector
+    otherwise; a tuple of them for a Function of several outputs."""
+    results = function(**{name: values[name] for name in function.name_in()})
+    outputs = tuple(_kernel_shape(name, np.asarray(results[name])) for name in function.name_out())
+    return outputs[0] if len(outputs) == 1 else outputs
+
+
+def _kernel_shape(name: str, value: np.ndarray) -> np.ndarray:
+    if name in STACKED_TRANSFORMS:
+        return value.reshape(-1, 4, 4)
+    return value if name in MATRIX_OUTPUTS else value.reshape(-1)
+
+
+def assert_outputs_relative(actual, expected, rtol: float = 1e-12) -> None:
+    """assert_relative for each output of a kernel of one or several outputs."""
+    for one, other in zip(*((value,) if isinstance(value, np.ndarray) else value for value in (actual, expected))):
+        assert_relative(one, other, rtol)
 
 
 @pytest.mark.parametrize("name", ROBOTS + ("prismatic_standard", "prismatic_modified", "prismatic_standard_drives"))
@@ -101,7 +117,7 @@ def test_compiled_c_equals_saved_casadi_functions(name, generated, build_dir):
     for state in random_states(dynamics.ndof, seed=1):
         for quantity, function in functions.items():
             actual = getattr(dynamics, quantity)(*(state[n] for n in INPUTS[quantity]))
-            assert_relative(actual, casadi_value(function, **state))
+            assert_outputs_relative(actual, casadi_value(function, **state))
 
 
 @pytest.mark.parametrize("robot_file, drives", [("wam7", False), (TEST_ROBOTS[1], False), (TEST_ROBOTS[1], True)],
@@ -129,9 +145,14 @@ def test_runtime_parameter_c_equals_its_casadi_functions_and_the_numeric_model(r
         at_nominal = getattr(dynamics, quantity)(*inputs, *(() if quantity in PARAMETER_FREE else (nominal,)))
         baked = getattr(numeric, quantity)(*inputs)
         for k, state in enumerate(states):
-            assert_relative(actual[k], casadi_value(function, **({} if quantity in PARAMETER_FREE else {"p": perturbed[k]}),
-                                                    **state))
-            assert_relative(at_nominal[k], baked[k])
+            expected = casadi_value(function, **({} if quantity in PARAMETER_FREE else {"p": perturbed[k]}), **state)
+            assert_outputs_relative(_state(actual, k), expected)
+            assert_outputs_relative(_state(at_nominal, k), _state(baked, k))
+
+
+def _state(batch, k: int):
+    """State k of a batched kernel result (an array, or a tuple of arrays)."""
+    return batch[k] if isinstance(batch, np.ndarray) else tuple(array[k] for array in batch)
 
 
 @pytest.mark.parametrize("name", ["planar2", "wam7", "wam7_params"])
@@ -233,7 +254,8 @@ def test_saved_functions_have_named_inputs_and_outputs(generated):
             p = ["p"] if name.endswith("_params") and quantity not in PARAMETER_FREE else []
             assert function.name() == f"{name}_{quantity}"
             assert function.name_in() == list(INPUTS[quantity]) + p
-            assert function.name_out() == [OUTPUTS[quantity]]
+            assert function.name_out() == list(OUTPUTS[quantity] if isinstance(OUTPUTS[quantity], tuple)
+                                               else (OUTPUTS[quantity],))
 
 
 def test_manifest_records_version_robot_hash_counts_and_file_hashes(generated):
@@ -252,13 +274,14 @@ def test_manifest_records_version_robot_hash_counts_and_file_hashes(generated):
     base = manifest["base_parameters"]["parameters"]
     assert base[0] == {"expression": "link1.Iyy + link2.Izz", "rule": "grouping", "terms": {"link1.Iyy": 1.0, "link2.Izz": 1.0}}
     assert all(entry["rule"] == "grouping" for entry in base)
-    for quantity in file_names("wam7_params")[8:-1]:
+    for quantity in (name for name in file_names("wam7_params") if name.endswith(".casadi")):
         quantity = quantity.removeprefix("wam7_params_").removesuffix(".casadi")
         assert manifest["operations"][quantity] == count_operations(load_casadi(folder, quantity))
     assert manifest["sources"] == [f"wam7_params_{base}.c" for base in ("dynamics", "coriolis_matrix", "regressor",
-                                                                        "base_regressor")]
+                                                                        "base_regressor", "forward_dynamics",
+                                                                        "derivatives", "kinematics")]
     assert {quantity: function["sources"] for quantity, function in manifest["functions"].items()} == {
-        quantity: [f"wam7_params_{'dynamics' if quantity in QUANTITIES else quantity}.c"] for quantity in manifest["operations"]}
+        quantity: [f"wam7_params_{group_of(quantity)}.c"] for quantity in manifest["operations"]}
     listed = sorted(manifest["files"])
     assert listed == sorted(set(file_names("wam7_params")) - {"manifest.json"})
     assert sorted(p.name for p in folder.iterdir()) == sorted(file_names("wam7_params"))

@@ -28,12 +28,12 @@ from gen.emit.c_code import MAX_STATEMENTS, c_parameters, render
 from gen.emit.controller import render_controller
 from gen.emit.folder import compare_folders, replace_folder
 from gen.emit.units import MAX_UNIT_STATEMENTS, source_files
-from gen.model import QUANTITIES, TERMS, SymbolicModel
+from gen.model import EXTENSIONS, QUANTITIES, TERMS, SymbolicModel
 from gen.opcount import count_operations
 
 MANIFEST = "manifest.json"
-DEFAULT_QUANTITIES = QUANTITIES + TERMS[:-1]
-"""The functions of a recursive-derivation folder without friction."""
+DEFAULT_QUANTITIES = QUANTITIES + TERMS[:-1] + EXTENSIONS
+"""The functions of a recursive-derivation folder without friction (of a robot with a regular M)."""
 
 
 PRECISIONS = ("double", "float")

@@ -14,7 +14,7 @@ from gen.emit.instructions import translate
 from gen.drives import drive_kinds
 from gen.emit.split import WORK, split
 from gen.emit.units import MAX_UNIT_STATEMENTS, Unit, units
-from gen.model import MATRIX_OUTPUTS, SymbolicModel
+from gen.model import MATRIX_OUTPUTS, STACKED_TRANSFORMS, SymbolicModel
 from gen.robot import ROBOTS_DIR, Robot
 
 
@@ -39,6 +39,16 @@ SUMMARIES = {
     "regressor": "Y(q, qd, qdd): tau = Y pi for every parameter vector pi.",
     "base_regressor": "Yb(q, qd, qdd): tau = Yb beta, beta = the base parameters.",
     "friction": "tau_f(qd) = F_v qd + F_c tanh(qd / w): joint friction of the drive model.",
+    "forward_dynamics": "qdd = M(q)^-1 (tau - V(q, qd) - G(q)): forward dynamics (M = L^T D L).",
+    "mass_matrix_inverse": "Minv = M(q)^-1, symmetric positive definite (M = L^T D L).",
+    "inverse_dynamics_derivatives": "tau and its exact derivatives dtau_dq, dtau_dqd (N x N each; dtau/dqdd = M).",
+    "forward_dynamics_derivatives": "qdd = M^-1 (tau - V - G) and its exact derivatives dqdd_dq, dqdd_dqd, "
+                                    "Minv = dqdd/dtau (N x N each).",
+    "link_poses": "T_links: the 4x4 pose of every link frame 1..N in the base frame, stacked (T_links[4 N][4]).",
+    "tool_pose": "T: the 4x4 pose of the tool frame in the base frame.",
+    "tool_jacobian": "T and the tool's 6 x N geometric Jacobian J (rows v, w; base-frame axes).",
+    "tool_jacobian_local": "T and the tool's 6 x N geometric Jacobian J (rows v, w; tool-frame axes).",
+    "tool_jacobian_dot_qd": "Jdot_qd = (d/dt J) qd: the tool's acceleration (v', w'; base-frame axes) at qdd = 0.",
 }
 DRIVE_SUMMARIES = {
     "mass_matrix": "M(q) + diag(I_a): joint-space inertia with the rotor inertias (thesis eq. 20).",
@@ -97,8 +107,11 @@ def c_parameters(function: ca.Function) -> list[dict]:
     """The C parameters of `function` in prototype order: inputs, then outputs, then the
     run-time parameter vector p last (the C API of the brief). Each is {"name", "direction":
     "in" | "out", "shape"}: [rows, cols] (row-major) for a matrix (gen.model.MATRIX_OUTPUTS, or
-    more than one column), [n] for a vector."""
+    more than one column), [n] for a vector, [N, 4, 4] for stacked transforms
+    (gen.model.STACKED_TRANSFORMS)."""
     def shape(name: str, sparsity: ca.Sparsity) -> list[int]:
+        if name in STACKED_TRANSFORMS:
+            return [sparsity.size1() // 4, 4, 4]
         matrix = name in MATRIX_OUTPUTS or not sparsity.is_column()
         return [sparsity.size1(), sparsity.size2()] if matrix else [sparsity.size1()]
 
@@ -164,6 +177,15 @@ def regenerate_command(robot: Robot, runtime_parameters: bool, precision: str = 
             + (f" --precision {precision}" if precision != "double" else ""))
 
 
+def tool_description(robot: Robot) -> str:
+    """How the header names the tool frame: the robot file's [tool], or the last link frame."""
+    tool = robot.tool
+    if not any(tool.xyz) and not any(tool.rpy):
+        return "link frame NDOF itself (the robot file has no [tool])"
+    return (f"link frame NDOF moved by the robot file's [tool], xyz = ({', '.join(repr(x) for x in tool.xyz)}) m, "
+            f"rpy = ({', '.join(str(angle) for angle in tool.rpy)}) rad")
+
+
 def _environment() -> jinja2.Environment:
     return jinja2.Environment(
         loader=jinja2.FileSystemLoader(TEMPLATES_DIR),
@@ -216,6 +238,10 @@ def render(
         coulomb_width=repr(robot.coulomb_width) if robot.coulomb_width is not None else "",
         regressor="regressor" in model.functions,
         nbase=base.count if base else 0,
+        forward_dynamics="forward_dynamics" in model.functions,
+        derivatives="inverse_dynamics_derivatives" in model.functions,
+        kinematics="link_poses" in model.functions,
+        tool=tool_description(robot),
     )
     environment = _environment()
     header = environment.get_template("dynamics.h.j2").render(context)

@@ -7,6 +7,8 @@ one unit, 47 MB of C, took gcc -O2 169 s and 2.1 GB. So the dynamics are emitted
 - NAME_dynamics.c: the dynamics core (CORE: M, V, G, tau and, with the drives, friction),
 - NAME_<quantity>.c: each further model term (coriolis_matrix, regressor, base_regressor, whose
   outputs have O(N^2) entries) in a unit of its own,
+- NAME_forward_dynamics.c, NAME_derivatives.c, NAME_kinematics.c: the forward dynamics and
+  M^-1, the derivatives of the dynamics, the frame kinematics (GROUPS),
 
 and a unit that would exceed max_statements statements continues in NAME_<base>_2.c,
 NAME_<base>_3.c, ...: whole parts of its functions (gen.emit.split) are filled into a unit in
@@ -22,13 +24,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Sequence
 
-from gen.model import QUANTITIES
+from gen.model import DERIVATIVES, KINEMATICS, QUANTITIES
 
 if TYPE_CHECKING:  # gen.emit.c_code renders the units
     from gen.emit.c_code import CFunction, CPart
 
 CORE = (*QUANTITIES, "friction")
-"""The quantities of NAME_dynamics.c; every other one has a unit of its own."""
+"""The quantities of NAME_dynamics.c; every other one has a unit of its own, or of its GROUPS."""
+GROUPS = {"forward_dynamics": "forward_dynamics", "mass_matrix_inverse": "forward_dynamics",
+          **dict.fromkeys(DERIVATIVES, "derivatives"), **dict.fromkeys(KINEMATICS, "kinematics")}
+"""The units outside the core that hold several quantities: NAME_forward_dynamics.c (qdd, M^-1),
+NAME_derivatives.c (both derivatives), NAME_kinematics.c (every frame function)."""
 MAX_UNIT_STATEMENTS = 200_000
 """Statements per translation unit: about the 96-DOF core's 150,000 (10.6 s and 322 MB of gcc
 -O2); the 96-DOF units of 200,000 took at most 57 s of CPU and 331 MB (README, Large robots)."""
@@ -79,8 +85,9 @@ class Unit:
 
 
 def group_of(quantity: str) -> str:
-    """The base name of the units holding `quantity`: "dynamics" for the core, else itself."""
-    return CORE_BASE if quantity in CORE else quantity
+    """The base name of the units holding `quantity`: "dynamics" for the core, its GROUPS entry,
+    else itself."""
+    return CORE_BASE if quantity in CORE else GROUPS.get(quantity, quantity)
 
 
 def units(prefix: str, functions: dict[str, CFunction], max_statements: int | None = MAX_UNIT_STATEMENTS) -> list[Unit]:

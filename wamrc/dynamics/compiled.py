@@ -44,7 +44,7 @@ GENERATED_DIR = Path("generated")
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-fPIC", "-shared")
 EXTENSION_SOURCE = Path(__file__).with_name("extension.c")
 MAX_PARAMETERS = 8  # extension.c's MAX_PARAMETERS and MAX_CORE_DIMS
-MAX_CORE_DIMS = 2
+MAX_CORE_DIMS = 3  # T_links: (N, 4, 4)
 
 
 class CompileError(RuntimeError):
@@ -161,7 +161,7 @@ def read_manifest(folder: Path) -> dict:
         parameters = function["parameters"]
         if len(parameters) > MAX_PARAMETERS or not all(1 <= len(p["shape"]) <= MAX_CORE_DIMS for p in parameters):
             raise ValueError(f"{path}: functions.{quantity}: at most {MAX_PARAMETERS} parameters of "
-                             f"1 or 2 dimensions can be wrapped")
+                             f"1 to {MAX_CORE_DIMS} dimensions can be wrapped")
     return manifest
 
 

@@ -37,7 +37,7 @@
 #include <string.h>
 
 #define MAX_PARAMETERS 8
-#define MAX_CORE_DIMS 2
+#define MAX_CORE_DIMS 3
 #define MAX_THREADS 256
 #define SHAPE_TEXT 64
 #define NAMES_TEXT 256
@@ -52,7 +52,7 @@ typedef void (*Trampoline)(double *const *arguments);
 typedef struct {
     const char *name;              /* the C parameter's name: q, qd, qdd, p, M, tau, ... */
     int output;                    /* 1: written by the function; 0: read */
-    int ndim;                      /* 1 (vector) or 2 (row-major matrix) */
+    int ndim;                      /* 1 (vector), 2 (row-major matrix) or 3 (stacked matrices) */
     npy_intp shape[MAX_CORE_DIMS];
 } Parameter;
 
