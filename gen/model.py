@@ -203,7 +203,7 @@ def _extensions(robot: Robot, p: list[Any], drives: bool, symbols: dict[str, ca.
     qd_list = [qd[k] for k in range(n)]
     torque = ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd_list, [qdd[k] for k in range(n)], gravity, rotor))
     dtau_dq = derivatives.forward_mode_jacobian(torque, q)
-    dtau_dqd = 2.0 * _matrix(recursive.coriolis_matrix(states, bodies, qd_list))
+    dtau_dqd = _matrix(recursive.coriolis_matrix(states, [body.scaled(2.0) for body in bodies], qd_list))  # 2 C
     tool, jacobian = frames.tool_jacobian(robot, q)
     result: dict[str, ca.SX | tuple[ca.SX, ...]] = {
         "inverse_dynamics_derivatives": (torque, dtau_dq, dtau_dqd),
@@ -223,7 +223,7 @@ def _extensions(robot: Robot, p: list[Any], drives: bool, symbols: dict[str, ca.
         result.update({
             "forward_dynamics": qdd_value,
             "mass_matrix_inverse": inverse,
-            "forward_dynamics_derivatives": (qdd_value, -(inverse @ at_acceleration), -(inverse @ dtau_dqd), inverse),
+            "forward_dynamics_derivatives": (qdd_value, (-inverse) @ at_acceleration, (-inverse) @ dtau_dqd, inverse),
         })
     return result
 

@@ -31,6 +31,12 @@ def rot_x(angle: float) -> np.ndarray:
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
+def rot_y(angle: float) -> np.ndarray:
+    """The 3x3 rotation about y."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
 def rot_z(angle: float) -> np.ndarray:
     """The 3x3 rotation about z."""
     c, s = np.cos(angle), np.sin(angle)
@@ -158,3 +164,21 @@ def urdf_inertias_in_dh_frames(robot: Robot, model: pin.Model, q=None) -> list[p
         pin.SE3(transform).act(model.inertias[i + 1])
         for i, transform in enumerate(urdf_to_dh_transforms(robot, model, q))
     ]
+
+
+def tool_in_last_frame(robot: Robot) -> np.ndarray:
+    """The robot file's [tool] as a 4x4 transform in the last DH frame: Tr(xyz) Rz(yaw) Ry(pitch)
+    Rx(roll) (URDF's origin convention), from the angles as floats and numpy rotations."""
+    roll, pitch, yaw = (float(angle) for angle in robot.tool.rpy)
+    return homogeneous(rot_z(yaw) @ rot_y(pitch) @ rot_x(roll), robot.tool.xyz)
+
+
+def add_frames(model: pin.Model, robot: Robot) -> tuple[list[int], int]:
+    """Operational frames on `model_from_robot(robot)`: one at each DH frame i (on joint i) and
+    the tool frame (on the last joint, the last DH frame times `tool_in_last_frame`); returns
+    their ids (link frames, tool). Call before createData."""
+    links = [model.addFrame(pin.Frame(f"dh{i + 1}", i + 1, 0, dh_frame_in_joint_frame(robot, i), pin.FrameType.OP_FRAME))
+             for i in range(robot.ndof)]
+    last = dh_frame_in_joint_frame(robot, robot.ndof - 1).homogeneous @ tool_in_last_frame(robot)
+    tool = model.addFrame(pin.Frame("tool", robot.ndof, 0, pin.SE3(last), pin.FrameType.OP_FRAME))
+    return links, tool

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-EXACT_ANGLES = ("0", "pi/2", "-pi/2", "pi")
+EXACT_ANGLES = ("pi/2", "-pi/2", "pi", "-pi")
 
 
 def _angle(rng: np.random.Generator) -> str:

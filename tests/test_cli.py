@@ -16,8 +16,8 @@ import pytest
 import gen.emit
 import gen.emit.folder
 from gen.__main__ import main
-from gen.emit import file_names
-from gen.model import QUANTITIES, TERMS
+from gen.emit import DEFAULT_QUANTITIES, file_names
+from gen.model import EXTENSIONS, FORWARD_DYNAMICS, KINEMATICS, QUANTITIES, TERMS
 from gen.robot import load
 
 ROBOTS = Path(__file__).parent / "robots"
@@ -101,7 +101,7 @@ def test_writes_a_robot_file_and_checks_it(tmp_path):
     result = run_gen(robot, "--out", out, "--check")
     assert result.returncode == 1
     stale = {line for line in result.stderr.splitlines() if line.startswith("stale: ")}
-    geometric = ("twolink_regressor.casadi", "twolink_base_regressor.casadi")  # independent of the mass
+    geometric = [f"twolink_{quantity}.casadi" for quantity in ("regressor", "base_regressor", *KINEMATICS)]  # massless
     assert stale == {f"stale: {out / 'twolink' / name}" for name in file_names("twolink") if name not in geometric}
 
 
@@ -210,7 +210,9 @@ def test_every_odd_fixture_warns_and_strict_refuses(path, tmp_path, capsys):
     assert main([str(path), "--out", str(tmp_path / "out")]) == 0
     warnings = capsys.readouterr().err.splitlines()
     assert warnings and all(line.startswith(f"warning: {path}: ") for line in warnings)
-    assert sorted(p.name for p in (tmp_path / "out" / "odd").iterdir()) == sorted(file_names("odd"))
+    singular = any("moves no mass or inertia" in line for line in warnings)  # no forward dynamics then
+    quantities = [quantity for quantity in DEFAULT_QUANTITIES if not (singular and quantity in FORWARD_DYNAMICS)]
+    assert sorted(p.name for p in (tmp_path / "out" / "odd").iterdir()) == sorted(file_names("odd", quantities))
 
 
 @pytest.mark.parametrize("kind", ["file", "symlink to a file", "symlink to a folder", "dangling symlink"])
@@ -252,7 +254,7 @@ def test_drives_and_trace_derivation_folders(tmp_path):
     result = run_gen(robot, "--drives", "--out", tmp_path)
     assert result.returncode == 0, result.stderr
     folder = tmp_path / "prismatic_standard_drives"
-    assert sorted(p.name for p in folder.iterdir()) == sorted(file_names(folder.name, [*QUANTITIES, *TERMS]))
+    assert sorted(p.name for p in folder.iterdir()) == sorted(file_names(folder.name, [*QUANTITIES, *TERMS, *EXTENSIONS]))
     assert "Regenerate with: python -m gen prismatic_standard.toml --drives" in (folder / f"{folder.name}_dynamics.h").read_text()
     result = run_gen("planar2", "--derivation", "trace", "--out", tmp_path)
     assert result.returncode == 0, result.stderr

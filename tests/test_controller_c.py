@@ -257,7 +257,7 @@ def test_float_build_has_no_double_promotion_and_builds_for_cortex_m4f(wam7_floa
     """gcc and clang on x86-64 and arm-none-eabi-gcc for Cortex-M4F (single-precision FPU),
     -Wdouble-promotion -Werror: the float build never computes in double."""
     sources = folder_sources(wam7_float)
-    assert len(sources) == 5
+    assert len(sources) == 8  # the core, C, Y, Yb, forward dynamics, derivatives, kinematics; the controller
     for source in sources:
         for compiler, flags in (("gcc", []), ("clang", []), ("arm-none-eabi-gcc", [
                 "-mthumb", "-mcpu=cortex-m4", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-fstack-usage"])):

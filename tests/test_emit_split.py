@@ -18,10 +18,10 @@ import pytest
 from gen.bench_models import synthetic_robot_file
 from gen.emit import write_generated
 from gen.emit.c_code import MAX_STATEMENTS
-from gen.emit.units import MAX_UNIT_STATEMENTS
+from gen.emit.units import MAX_UNIT_STATEMENTS, group_of
 from gen.emit.instructions import Statement
 from gen.emit.split import split
-from gen.model import INPUT_NAMES, QUANTITIES, TERMS, SymbolicModel, build_model
+from gen.model import EXTENSIONS, INPUT_NAMES, QUANTITIES, TERMS, SymbolicModel, build_model
 from gen.robot import load
 from wamrc.dynamics.compiled import STRICT_FLAGS, CompiledDynamics
 
@@ -89,13 +89,14 @@ def test_split_c_equals_one_function_per_quantity_to_the_last_bit(robot_file, ru
     rng = np.random.default_rng(7)
     nominal = np.array(robot.standard_parameters())
     for _ in range(20):
-        state = {name: rng.uniform(-3.0, 3.0, robot.ndof) for name in ("q", "qd", "qdd")}
+        state = {name: rng.uniform(-3.0, 3.0, robot.ndof) for name in ("q", "qd", "qdd", "tau")}
         p = (nominal * rng.uniform(0.8, 1.2, nominal.size),) if runtime_parameters else ()
         for quantity in model.functions:
             inputs = [state[name] for name in INPUTS[quantity]]
             taken = p if "p" in one.kernels[quantity].inputs else ()
-            expected = getattr(one, quantity)(*inputs, *taken)
-            np.testing.assert_array_equal(bits(getattr(split_up, quantity)(*inputs, *taken)), bits(expected))
+            expected, actual = (getattr(dynamics, quantity)(*inputs, *taken) for dynamics in (one, split_up))
+            for value, other in zip(*((v,) if isinstance(v, np.ndarray) else v for v in (actual, expected))):
+                np.testing.assert_array_equal(bits(value), bits(other))
 
 
 def test_no_c_function_of_a_48_dof_chain_exceeds_the_limit_and_the_statements_are_unchanged(tmp_path):
@@ -145,26 +146,31 @@ def test_every_unit_but_the_last_of_a_group_is_filled_to_the_limit_and_the_parts
     for file, defined in functions.items():
         size = sum(len(body) for name, body in defined.items() if "_part" in name)
         groups.setdefault(re.sub(r"_\d+$", "", file.removesuffix(".c")), []).append(size)
-    assert list(groups) == [f"wam7_{base}" for base in ("dynamics", "coriolis_matrix", "regressor", "base_regressor")]
+    assert list(groups) == [f"wam7_{base}" for base in ("dynamics", "coriolis_matrix", "regressor", "base_regressor",
+                                                         "forward_dynamics", "derivatives", "kinematics")]
     for sizes in groups.values():
         assert len(sizes) > 1 and all(1500 - 40 <= size <= 1500 for size in sizes[:-1]) and 0 < sizes[-1] <= 1500
     merged = {name: body for defined in functions.values() for name, body in defined.items()}
     assert sum(map(len, functions.values())) == len(merged)
     assert merged == {name: body for text in sources(whole).values() for name, body in c_functions(text).items()}
     for quantity in model.functions:
-        last_part = max(file for file in files if f"wam7_{quantity}_part" in " ".join(functions[file]))
+        part = re.compile(rf"wam7_{quantity}_part\d+")
+        last_part = [file for file in files if any(part.fullmatch(name) for name in functions[file])][-1]
         assert f"wam7_{quantity}" in functions[last_part]
 
 
 def test_the_shipped_robots_keep_one_c_function_per_quantity():
     """The thesis' four quantities of every shipped robot stay one C function each, in
     NAME_dynamics.c; the Coriolis matrix and the regressors of the 6- and 7-DOF arms
-    (2,000-4,000 statements) come in parts, each in a unit of its own."""
+    (2,000-4,000 statements) come in parts, each in a unit of its own, as do the forward dynamics,
+    the derivatives and the kinematics (units of their groups, gen.emit.units.GROUPS)."""
     for manifest in sorted((REPOSITORY / "generated").glob("*/manifest.json")):
         folder, name = manifest.parent, manifest.parent.name
         functions = json.loads(manifest.read_text())["functions"]
         texts = sources(folder)
-        assert list(texts) == [f"{name}_dynamics.c"] + [f"{name}_{q}.c" for q in TERMS if q in functions and q != "friction"]
+        emitted = [quantity for quantity in (*QUANTITIES, *TERMS, *EXTENSIONS) if quantity in functions]
+        assert list(texts) == [f"{name}_{group}.c" for group in dict.fromkeys(map(group_of, emitted))]
+        assert list(texts)[:4] == [f"{name}_dynamics.c"] + [f"{name}_{q}.c" for q in TERMS[:3]]
         core = c_functions(texts[f"{name}_dynamics.c"])
         assert all(f"{name}_{quantity}" in core for quantity in QUANTITIES), folder
         assert all("_part" not in part for part in core)

@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 
 from gen.__main__ import main
-from gen.emit import file_names
-from gen.model import build_model
+from gen.emit import DEFAULT_QUANTITIES, file_names
+from gen.model import FORWARD_DYNAMICS, build_model
 from gen.robot import RobotFileError, load
 
 IDEALISED = Path(__file__).parent / "robots" / "idealised"
@@ -59,7 +59,9 @@ def test_idealised_robot_generates_with_warning_lines_and_strict_refuses(name, t
     lines = captured.err.splitlines()
     assert [line.split(": ")[2] for line in lines] == WARNINGS[name]
     assert all(line.startswith(f"warning: {path}: ") for line in lines)
-    assert sorted(p.name for p in (tmp_path / "out" / name).iterdir()) == sorted(file_names(name))
+    quantities = [quantity for quantity in DEFAULT_QUANTITIES
+                  if name != "ur5_point_masses" or quantity not in FORWARD_DYNAMICS]  # its M is singular
+    assert sorted(p.name for p in (tmp_path / "out" / name).iterdir()) == sorted(file_names(name, quantities))
     assert main([str(path), "--out", str(tmp_path / "strict"), "--strict"]) == 2
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == lines[0].replace("warning: ", "error: ", 1) + "\n"
@@ -72,7 +74,10 @@ def test_point_mass_on_the_last_axis_makes_m_singular():
     model = build_model(load(IDEALISED / "ur5_point_masses.toml"))
     assert str(model.warnings[-1]).endswith(
         "link[6].joint: joint 6 moves no mass or inertia: M(q) is singular; inverse dynamics is valid, "
-        "forward dynamics (M^-1) is not")
+        "forward dynamics (M^-1) is not (its functions are not generated: forward_dynamics, mass_matrix_inverse, "
+        "forward_dynamics_derivatives)")
+    assert not set(FORWARD_DYNAMICS) & set(model.functions)
+    assert {"inverse_dynamics_derivatives", "tool_jacobian"} <= set(model.functions)
 
 
 def test_a_joint_of_a_massless_inertialess_link_is_named():

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+import pinocchio_reference as ref
 import pytest
 import sympy as sp
 import tomli_w
@@ -56,6 +57,10 @@ BAD_FILES = [
     ("zero_coulomb_width.toml", "coulomb_width", "must be positive, got 0.0"),
     ("coulomb_without_width.toml", "coulomb_width", "missing: link[1].coulomb needs the width"),
     ("zero_transmission.toml", "link[1].transmission", "must be positive, got 0.0"),
+    ("tool_unknown_field.toml", "tool.rotation", "unknown field (expected one of ['rpy', 'xyz'])"),
+    ("tool_short_xyz.toml", "tool.xyz", "must be a list of 3 numbers"),
+    ("tool_bad_angle.toml", "tool.rpy[1]", "'90 deg' is not a number or 'k*pi/n'"),
+    ("tool_not_a_table.toml", "tool", "must be a table ([tool]), got float"),
 ]
 
 
@@ -84,6 +89,7 @@ ODD_FILES = [
     ("mass_in_grams.toml", "link[1].mass", "12000 kg is above 10 t"),
     ("gravity_in_cm.toml", "gravity", "magnitude 981 m/s^2 is not about 9.81"),
     ("inertia_in_kg_mm2.toml", "link[1].inertia", "radius of gyration sqrt(I/m) = 100 m is over 10 times the robot's size 0.1 m"),
+    ("tool_in_mm.toml", "tool.xyz", "150 m from the last link frame is longer than 100 m"),
 ]
 
 
@@ -276,3 +282,20 @@ def test_the_magnitude_bound_keeps_every_constant_of_the_model_finite(convention
                      for k in range(function.n_instructions()) if function.instruction_id(k) == ca.OP_CONST]
         assert np.isfinite(constants).all() and max(np.abs(constants)) < 1e155
         emit(model, tmp_path / "out")
+
+
+def test_the_tool_is_a_fixed_transform_with_exact_angles(tmp_path):
+    """[tool] xyz and rpy (URDF's convention, R = Rz(yaw) Ry(pitch) Rx(roll)); "k*pi/n" angles
+    give exact zeros and ones; without [tool] the tool is the last link frame (identity)."""
+    path = tmp_path / "tool.toml"
+    text = (ODD / "zero_mass.toml").read_text().replace("mass = 0", "mass = 1.0")
+    path.write_text(text + '\n[tool]\nxyz = [0.1, -0.2, 0.3]\nrpy = ["pi/2", 0.4, "-pi/4"]\n')
+    tool = load(path).tool
+    assert tool.xyz == (0.1, -0.2, 0.3) and tool.rpy[0] == sp.pi / 2 and tool.rpy[2] == -sp.pi / 4
+    expected = ref.rot_z(-np.pi / 4) @ ref.rot_y(0.4) @ ref.rot_x(np.pi / 2)
+    np.testing.assert_allclose(tool.rotation(), expected, rtol=0, atol=1e-15)
+    path.write_text(text + '\n[tool]\nrpy = ["pi/2", 0, 0]\n')
+    assert load(path).tool.rotation() == ((1.0, 0.0, 0.0), (0.0, 0.0, -1.0), (0.0, 1.0, 0.0))
+    path.write_text(text)
+    assert load(path).tool.rotation() == ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    assert load(path).tool.xyz == (0.0, 0.0, 0.0)

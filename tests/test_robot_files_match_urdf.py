@@ -84,3 +84,18 @@ def test_panda_link_masses_are_the_urdf_arm_links_alone():
     assert full.inertias[7].mass == pytest.approx(masses["panda_link7"] + masses["panda_hand"])
     stripped = ref.panda_arm_urdf_model()
     assert stripped.nq == 7 and stripped.inertias[7].mass == masses["panda_link7"]
+
+
+def test_panda_tool_is_the_urdf_hand_tcp():
+    """panda.toml's [tool] is frame panda_hand_tcp of the full URDF (hand and fingers included,
+    parsed by Pinocchio): at random q its pose is DH frame 7 times the tool transform."""
+    robot = load("panda")
+    model = pin.buildModelFromUrdf(str(ref.PANDA_URDF))
+    data = model.createData()
+    tcp = model.getFrameId("panda_hand_tcp")
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        q = np.concatenate([rng.uniform(model.lowerPositionLimit[:7], model.upperPositionLimit[:7]), [0.02, 0.02]])
+        pin.framesForwardKinematics(model, data, q)
+        expected = ref.dh_frames(robot, q[:7])[-1] @ ref.tool_in_last_frame(robot)
+        np.testing.assert_allclose(data.oMf[tcp].homogeneous, expected, rtol=0, atol=EXACT)

@@ -13,6 +13,9 @@
  *     wam7_coriolis_matrix.c: coriolis_matrix
  *     wam7_regressor.c: regressor
  *     wam7_base_regressor.c: base_regressor
+ *     wam7_forward_dynamics.c: forward_dynamics, mass_matrix_inverse
+ *     wam7_derivatives.c: inverse_dynamics_derivatives, forward_dynamics_derivatives
+ *     wam7_kinematics.c: link_poses, tool_pose, tool_jacobian, tool_jacobian_local, tool_jacobian_dot_qd
  *
  * C (coriolis_matrix, row-major NDOF * NDOF) holds the Christoffel symbols contracted with qd:
  * C_kj = sum_i (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k) qd_i / 2, so C qd = V and
@@ -29,6 +32,23 @@
  * Yb (base_regressor, row-major NDOF * NBASE): tau = Yb beta with the
  * WAM7_NBASE = 43 base parameters beta = K pi, the identifiable combinations of pi; Yb has full
  * column rank. manifest.json (base_parameters) lists each beta_b as a linear combination of pi.
+ *
+ * Forward dynamics (forward_dynamics, mass_matrix_inverse): qdd = M^-1 (tau - V - G) from the
+ * factorisation M = L^T D L (Featherstone's LTDL) of the M above; tau is the torque of the
+ * model above. Minv is row-major NDOF * NDOF.
+ *
+ * Derivatives, exact, row-major NDOF * NDOF, element [i * NDOF + j] = d(output_i)/d(input_j):
+ *     inverse_dynamics_derivatives: tau, dtau_dq, dtau_dqd = 2 C(q, qd) (and dtau/dqdd = M);
+ *     forward_dynamics_derivatives: qdd, dqdd_dq = -M^-1 dtau_dq, dqdd_dqd = -M^-1 dtau_dqd (at that
+ *     qdd) and Minv = dqdd/dtau.
+ *
+ * Kinematics, base frame 0: T_links (row-major 4 NDOF * 4) holds the 4x4 pose of link frame i
+ * (i = 1 .. NDOF, standard DH) in rows 4 (i - 1) .. 4 i - 1; T (4 * 4) is the tool frame's:
+ * link frame NDOF itself (the robot file has no [tool]).
+ * J (row-major 6 * NDOF), the geometric Jacobian: (v; w) = J qd, v the velocity of the tool
+ * origin and w the tool's angular velocity, in base-frame axes (tool_jacobian) or tool-frame axes
+ * (tool_jacobian_local); Jdot_qd (6) = (dJ/dt) qd in base-frame axes, so that the tool's
+ * acceleration (v'; w') is J qdd + Jdot_qd.
  */
 #ifndef WAM7_DYNAMICS_H
 #define WAM7_DYNAMICS_H
@@ -61,6 +81,33 @@ void wam7_regressor(const double *q, const double *qd, const double *qdd, double
 
 /* Yb(q, qd, qdd): tau = Yb beta, beta = the base parameters. */
 void wam7_base_regressor(const double *q, const double *qd, const double *qdd, double *Yb);
+
+/* qdd = M(q)^-1 (tau - V(q, qd) - G(q)): forward dynamics (M = L^T D L). */
+void wam7_forward_dynamics(const double *q, const double *qd, const double *tau, double *qdd);
+
+/* Minv = M(q)^-1, symmetric positive definite (M = L^T D L). */
+void wam7_mass_matrix_inverse(const double *q, double *Minv);
+
+/* tau and its exact derivatives dtau_dq, dtau_dqd (N x N each; dtau/dqdd = M). */
+void wam7_inverse_dynamics_derivatives(const double *q, const double *qd, const double *qdd, double *tau, double *dtau_dq, double *dtau_dqd);
+
+/* qdd = M^-1 (tau - V - G) and its exact derivatives dqdd_dq, dqdd_dqd, Minv = dqdd/dtau (N x N each). */
+void wam7_forward_dynamics_derivatives(const double *q, const double *qd, const double *tau, double *qdd, double *dqdd_dq, double *dqdd_dqd, double *Minv);
+
+/* T_links: the 4x4 pose of every link frame 1..N in the base frame, stacked (T_links[4 N][4]). */
+void wam7_link_poses(const double *q, double *T_links);
+
+/* T: the 4x4 pose of the tool frame in the base frame. */
+void wam7_tool_pose(const double *q, double *T);
+
+/* T and the tool's 6 x N geometric Jacobian J (rows v, w; base-frame axes). */
+void wam7_tool_jacobian(const double *q, double *T, double *J);
+
+/* T and the tool's 6 x N geometric Jacobian J (rows v, w; tool-frame axes). */
+void wam7_tool_jacobian_local(const double *q, double *T, double *J);
+
+/* Jdot_qd = (d/dt J) qd: the tool's acceleration (v', w'; base-frame axes) at qdd = 0. */
+void wam7_tool_jacobian_dot_qd(const double *q, const double *qd, double *Jdot_qd);
 
 #ifdef __cplusplus
 }
