@@ -135,13 +135,14 @@ def model_name(robot: Robot, runtime_parameters: bool, drives: bool = False, der
 
 
 def build_model(robot: Robot, runtime_parameters: bool = False, strict: bool = False, drives: bool = False,
-                derivation: str = "recursive") -> SymbolicModel:
+                derivation: str = "recursive", extensions: bool = True) -> SymbolicModel:
     """Derive the Functions (module docstring): by default with the recursive algorithms of
     gen.recursive (Newton-Euler for V and tau, composite-rigid-body for M, composite moments for
     G, the O(N^2) Christoffel algorithm for C), CSE'd; the quantities are those of thesis eqs.
     20-22 and 1. The model's warnings are the robot's plus those of `singular_mass_matrix` and of
     the base parameters' rank decisions; `strict` raises the first as a RobotFileError. Raises
-    RobotFileError if `drives` is asked of a file that gives no drive data."""
+    RobotFileError if `drives` is asked of a file that gives no drive data. `extensions=False`
+    leaves out EXTENSIONS (the forward dynamics, the derivatives and the kinematics)."""
     if derivation not in DERIVATIONS:
         raise ValueError(f"derivation: unknown value {derivation!r} (expected one of {list(DERIVATIONS)})")
     if drives and not drive_kinds(robot):
@@ -172,10 +173,10 @@ def build_model(robot: Robot, runtime_parameters: bool = False, strict: bool = F
     if "base_regressor" in functions:
         warnings += base_parameters(robot, drives).warnings
     raise_if_strict(warnings, strict)
-    if derivation == "recursive":
-        extensions = _extensions(robot, p, drives, symbols, forward=not singular)
-        functions.update((quantity, _function(prefix, quantity, extensions[quantity], symbols, runtime_parameters))
-                         for quantity in EXTENSIONS if quantity in extensions)
+    if derivation == "recursive" and extensions:
+        expressions = _extensions(robot, p, drives, symbols, forward=not singular)
+        functions.update((quantity, _function(prefix, quantity, expressions[quantity], symbols, runtime_parameters))
+                         for quantity in EXTENSIONS if quantity in expressions)
     return SymbolicModel(robot, runtime_parameters, functions, warnings, drives, derivation)
 
 

@@ -6,7 +6,7 @@ Reference values come from Pinocchio models built without gen's geometry or dyna
 (tests/pinocchio_reference.py: DH table -> numpy placements -> pin.Model, the tool frame from
 numpy rotations of the file's rpy), on every shipped robot, the prismatic test robots, the
 idealised published models whose M is regular, and seeded random standard- and modified-DH
-robots with prismatic joints and a random tool (tests/random_robots.py). For each of STATES
+robots with prismatic joints and a random tool (gen.random_robots). For each of STATES
 random states every output agrees to RELATIVE, ||ours - reference|| / ||reference|| (Frobenius
 for matrices), through the CasADi Functions and through the generated C:
 
@@ -29,10 +29,10 @@ import numpy as np
 import pinocchio as pin
 import pinocchio_reference as ref
 import pytest
-from random_robots import write_random_robot
 from test_against_pinocchio import Implementations
 
 from gen.model import FORWARD_DYNAMICS, MATRIX_OUTPUTS
+from gen.random_robots import write_random_robot
 from gen.robot import Robot, load
 
 RELATIVE = 1e-10

@@ -22,7 +22,9 @@ Two checks, both computed from the gains alone (no Lyapunov certificate is used)
     backward difference (x1[k] - x1[k-1]) / Ts, or that difference low-passed,
     v[k] = v[k-1] + a (difference - v[k-1]); u[k] is applied from sample k + latency through
     a zero-order hold on the double integrator, discretised exactly:
-        x1[k+1] = x1[k] + Ts x2[k] + Ts^2/2 u[k - latency],   x2[k+1] = x2[k] + Ts u[k - latency].
+        x1[k+1] = x1[k] + Ts x2[k] + b Ts^2/2 u[k - latency],   x2[k+1] = x2[k] + b Ts u[k - latency]
+    (b the linearised joint's input gain, which the generated derivatives give as 1 to rounding:
+    wamrc.control.linearised_joint; n1 and nv below carry it too).
     The thesis' idealised loop is latency 0 with the exact velocity (`Implementation.thesis`);
     a real loop has at least one sample of latency and a differenced velocity (`Implementation()`).
     The loop state is (x1, x2, x_rc), the estimator's memory, u[k-1..k-latency] and the delay
@@ -53,7 +55,11 @@ import scipy.linalg
 import scipy.sparse
 
 from wamrc.control.gains import RepetitiveGains
+from wamrc.control.linearised_joint import JointPlant, wam_joint_plant
 from wamrc.control.repetitive import corrected_delay
+
+DOUBLE_INTEGRATOR = 1e-9
+"""[1/s^2, 1/s]: the largest stiffness and damping of a plant the sampled check accepts."""
 
 
 class StabilityCheckError(ValueError):
@@ -71,6 +77,9 @@ class LoopSpec:
     wc: float
     delay: float
     sample_time: float = 1e-3
+    plant: JointPlant | None = None
+    """The linearised joint (wamrc.control.linearised_joint); None: the WAM's joint 2 from the
+    generated derivatives (`wam_joint_plant`, q'' = nu to rounding)."""
 
     def __post_init__(self) -> None:
         _require_positive("wc", self.wc)
@@ -94,12 +103,28 @@ class LoopSpec:
         """D = round(L / Ts)."""
         return int(round(self.delay / self.sample_time))
 
+    def joint_plant(self) -> JointPlant:
+        """`plant`, or the WAM's joint 2 linearised through its generated derivatives."""
+        return self.plant if self.plant is not None else wam_joint_plant()
+
     def augmented_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(Abar, Abar_d, Bbar) of eq. 146 for the double integrator x = [q, q'], u = nu."""
-        a_bar = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, -self.wc]])
+        """(Abar, Abar_d, Bbar) of eq. 146 for the linearised joint x = [q, q'], u = nu, whose
+        (A, B) are `joint_plant()`'s (the double integrator of eq. 27, to rounding)."""
+        a, b = self.joint_plant().matrices()
+        a_bar = np.zeros((3, 3))
+        a_bar[:2, :2], a_bar[2, 2] = a, -self.wc
         a_bar_d = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [-self.wc, 0.0, self.wc]])
-        b_bar = np.array([[0.0], [1.0], [0.0]])
+        b_bar = np.vstack([b, [[0.0]]])
         return a_bar, a_bar_d, b_bar
+
+    def input_gain(self) -> float:
+        """The plant's gain, for the sampled checks, which discretise a double integrator
+        exactly: its stiffness and damping must vanish (to DOUBLE_INTEGRATOR)."""
+        plant = self.joint_plant()
+        if not (abs(plant.stiffness) <= DOUBLE_INTEGRATOR and abs(plant.damping) <= DOUBLE_INTEGRATOR):
+            raise StabilityCheckError(f"plant: {plant} is not a double integrator (stiffness and damping above "
+                                      f"{DOUBLE_INTEGRATOR}); the sampled check discretises one exactly")
+        return plant.gain
 
 
 VELOCITY_ESTIMATORS = ("exact", "difference", "filtered")
@@ -152,7 +177,7 @@ class Implementation:
         """`loop` at this implementation's sample time (the same wc and L)."""
         if self.sample_time is None or self.sample_time == loop.sample_time:
             return loop
-        return LoopSpec(wc=loop.wc, delay=loop.delay, sample_time=self.sample_time)
+        return LoopSpec(wc=loop.wc, delay=loop.delay, sample_time=self.sample_time, plant=loop.plant)
 
     def filter_gain(self, sample_time: float) -> float:
         """a of the velocity estimator (1 for the plain difference; unused for "exact")."""
@@ -443,10 +468,11 @@ def sampled_state_matrix(gains: RepetitiveGains, loop: LoopSpec,
         for column, value in terms.items():
             entries[(row, column)] = entries.get((row, column), 0.0) + scale * value
 
+    gain = loop.input_gain()
     put(0, {0: 1.0, 1: ts})
-    put(0, applied, ts * ts / 2.0)
+    put(0, applied, gain * (ts * ts / 2.0))
     put(1, {1: 1.0})
-    put(1, applied, ts)
+    put(1, applied, gain * ts)
     put(2, {2: 1.0 - ts * wc, rc_line + d - 1: ts * wc, e_line + d - 1: ts * wc})
     if memory:
         put(previous_q, {0: 1.0})
@@ -470,11 +496,11 @@ def _polynomial_factors(gains: RepetitiveGains, loop: LoopSpec, implementation: 
     """(c, t, D) with p(z) = z^D c(z) - t(z) the characteristic polynomial of the loop as built
     (module doc): c = (z - a) (q(z) + Krc n1 dv), t = Ts wc q(z), q = z^k dp dv - KP n1 dv -
     KD nv, a = 1 - Ts wc; coefficients highest degree first, deg t = deg c - 1."""
-    ts, wc, d = loop.sample_time, loop.wc, loop.delay_samples
-    n1 = np.array([ts * ts / 2.0, ts * ts / 2.0])
+    ts, wc, d, gain = loop.sample_time, loop.wc, loop.delay_samples, loop.input_gain()
+    n1 = gain * np.array([ts * ts / 2.0, ts * ts / 2.0])
     dp = np.array([1.0, -2.0, 1.0])
     if implementation.velocity == "exact":
-        nv, dv = np.array([ts, -ts]), np.array([1.0])
+        nv, dv = gain * np.array([ts, -ts]), np.array([1.0])
     else:
         a = implementation.filter_gain(ts)
         nv, dv = (a / ts) * np.polymul([1.0, -1.0], n1), np.array([1.0, a - 1.0])

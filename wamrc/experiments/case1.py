@@ -1,7 +1,9 @@
 """Case 1 of the thesis (section 5.4): the perfectly linearised joint 2 with friction; Table 1.
 
-Plant (eq. 173): the double integrator x1' = x2, x2' = u + f(x) with the friction acceleration
-f(x) = -(d0 + d1 |sin(R x1)|) x2 (eq. 172, R = 28.25), starting at rest, reference eq. 179,
+Plant (eq. 173): the linearised joint x1' = x2, x2' = a x1 + c x2 + b u + f(x) with the friction
+acceleration f(x) = -(d0 + d1 |sin(R x1)|) x2 (eq. 172, R = 28.25), (a, c, b) the WAM's joint 2
+feedback-linearised through its generated derivatives (wamrc.control.linearised_joint: the
+double integrator a = c = 0, b = 1 to rounding, which the thesis assumes), starting at rest, reference eq. 179,
 60 s, the 7 (d0, d1) rows of Table 1, for the repetitive (RC, eq. 140) and computed-torque (CT,
 eq. 128) controllers. Metrics: int |e| dt and int |u| dt over [17, 60] s and [0, 60] s, with
 u = nu, the acceleration input (errata: the tables' "int e dt" mean int |e| dt).
@@ -89,6 +91,7 @@ from wamrc.control.repetitive import (
     corrected_delay,
     frequency_response,
 )
+from wamrc.control.linearised_joint import JointPlant, wam_joint_plant
 from wamrc.experiments.figures import COLORS, label_axes, new_figure, save_figure
 from wamrc.design.stability import Implementation
 from wamrc.experiments.metrics import (
@@ -178,13 +181,15 @@ def _row_tuples(d0: NDArray[np.float64],
 def simulate_sampled(controller: Controller, rows: Sequence[tuple[float, float]] = ROWS,
                      reference: PeriodicReference | None = None, horizon: float = HORIZON,
                      sample_time: float = SAMPLE_TIME, ratio: float = CASE1_TRANSMISSION_RATIO,
-                     label: str = "case 1") -> Run:
+                     label: str = "case 1", plant: JointPlant | None = None) -> Run:
     """Forward Euler of eq. 173 at `sample_time`, `controller` stepped once per sample.
 
     `controller` must have one channel per row (e.g. RepetitiveController(gains, len(rows))).
-    At step k: e_k = r_k - x1_k, u_k = controller.step(...), x1 += Ts x2, x2 += Ts (u + f).
+    At step k: e_k = r_k - x1_k, u_k = controller.step(...), x1 += Ts x2, x2 += Ts (x2' + f),
+    x2' the linearised joint's acceleration (`plant`, default wam_joint_plant()).
     """
     reference = case1_reference() if reference is None else reference
+    plant = wam_joint_plant() if plant is None else plant
     d0, d1 = _coefficients(rows)
     steps = int(round(horizon / sample_time))
     t = np.arange(steps + 1) * sample_time
@@ -196,7 +201,8 @@ def simulate_sampled(controller: Controller, rows: Sequence[tuple[float, float]]
         for k in range(steps + 1):
             u = controller.step(r[k], rd[k], rdd[k], x1, x2)
             q_log[k], u_log[k] = x1, u
-            x1, x2 = x1 + sample_time * x2, x2 + sample_time * (u + friction(x1, x2, d0, d1, ratio))
+            x1, x2 = x1 + sample_time * x2, x2 + sample_time * (plant.acceleration(x1, x2, u)
+                                                                + friction(x1, x2, d0, d1, ratio))
             if k % 1000 == 0:
                 progress.update(1000)
     e_log = r[:, None] - q_log
@@ -211,16 +217,18 @@ def simulate_sampled(controller: Controller, rows: Sequence[tuple[float, float]]
 def simulate_continuous(controller: ComputedTorque, rows: Sequence[tuple[float, float]] = ROWS,
                         reference: PeriodicReference | None = None, horizon: float = HORIZON,
                         step: float = SAMPLE_TIME, ratio: float = CASE1_TRANSMISSION_RATIO,
-                        label: str = "case 1") -> Run:
+                        label: str = "case 1", plant: JointPlant | None = None) -> Run:
     """The continuous-time loop of eq. 173 under a static law, by classical RK4 at `step`.
 
     Integrated in the error coordinates of eqs. 121-123, state (e, e', int|e|, int|u|) per row:
-    with q = r - e, q' = r' - e', u = law(r, r', r'', q, q') and e'' = r'' - u - f(q, q'), so
-    for the CT law and d = 0 the error stays exactly zero (up to rounding) instead of carrying
-    the integrator's error on r. The law is evaluated at every RK stage with the exact
-    reference; the integrals over [17, 60] s are differences of the quadrature states.
+    with q = r - e, q' = r' - e', u = law(r, r', r'', q, q') and e'' = r'' - q'' - f(q, q'), q''
+    the linearised joint's (`plant`, default wam_joint_plant(): u to rounding), so for the CT
+    law and d = 0 the error stays exactly zero (up to rounding) instead of carrying the
+    integrator's error on r. The law is evaluated at every RK stage with the exact reference;
+    the integrals over [17, 60] s are differences of the quadrature states.
     """
     reference = case1_reference() if reference is None else reference
+    plant = wam_joint_plant() if plant is None else plant
     d0, d1 = _coefficients(rows)
     steps = int(round(horizon / step))
     start = int(round(STEADY_STATE_FROM / step))
@@ -230,7 +238,7 @@ def simulate_continuous(controller: ComputedTorque, rows: Sequence[tuple[float, 
         e, ed = state[0], state[1]
         q, qd = r[index] - e, rd[index] - ed
         u = controller.step(r[index], rd[index], rdd[index], q, qd)
-        return np.stack((ed, rdd[index] - u - friction(q, qd, d0, d1, ratio), np.abs(e),
+        return np.stack((ed, rdd[index] - plant.acceleration(q, qd, u) - friction(q, qd, d0, d1, ratio), np.abs(e),
                          np.abs(u)))
 
     state = np.zeros((4, d0.size))
@@ -561,17 +569,20 @@ class DigitalRun:
 
 def simulate_digital(controller: Controller, sensing: Sensing, d0: ArrayLike, d1: ArrayLike,
                      reference: PeriodicReference | None = None, horizon: float = HORIZON,
-                     ratio: float = CASE1_TRANSMISSION_RATIO, label: str = "case 1") -> DigitalRun:
+                     ratio: float = CASE1_TRANSMISSION_RATIO, label: str = "case 1",
+                     plant: JointPlant | None = None) -> DigitalRun:
     """The joint of eq. 173 (one channel per entry of d0, d1) in the digital loop as built.
 
     At sample k = 0, 1, ...: the encoder reads q_m = step round(q / step) (exact if the step is
     0); the estimate of q' is the plant's (exact) or v_k = v_(k-1) + a ((q_m,k - q_m,(k-1)) / Ts
     - v_(k-1)) with v_0 = q'(0) (a = 1: the backward difference); u_k = controller.step(r_k,
-    r'_k, r''_k, q_m, v_k); the plant then integrates x1' = x2, x2' = u_(k - latency) + f(x)
-    (0 before the first command) by RK4 at PLANT_STEP over the sample (exact for the double
-    integrator under the hold; eq. 172's friction is smooth). A channel with |q| > DIVERGED
-    is stopped and marked with the time."""
+    r'_k, r''_k, q_m, v_k); the plant then integrates x1' = x2, x2' = the linearised joint's
+    acceleration (`plant`, default wam_joint_plant()) under u_(k - latency) + f(x) (0 before the
+    first command) by RK4 at PLANT_STEP over the sample (exact for the double integrator under
+    the hold; eq. 172's friction is smooth). A channel with |q| > DIVERGED is stopped and
+    marked with the time."""
     reference = case1_reference() if reference is None else reference
+    plant = wam_joint_plant() if plant is None else plant
     implementation, ts = sensing.implementation, sensing.sample_time
     d0, d1 = np.broadcast_arrays(np.asarray(d0, dtype=float), np.asarray(d1, dtype=float))
     steps = int(round(horizon / ts))
@@ -589,7 +600,7 @@ def simulate_digital(controller: Controller, sensing: Sensing, d0: ArrayLike, d1
     running = np.ones(channels, dtype=bool)
 
     def acceleration(position, speed, u):
-        return u + friction(position, speed, d0, d1, ratio)
+        return plant.acceleration(position, speed, u) + friction(position, speed, d0, d1, ratio)
 
     controller.reset()
     with progress_bar(steps, label) as progress, np.errstate(all="ignore"):

@@ -1,7 +1,8 @@
 """`python -m wamrc run EXPERIMENT.toml [--out DIR]`: one experiment file (wamrc.experiments.schema)
 through the runner (wamrc.experiments.runner). Writes OUT/NAME/metrics.json (the experiment as
-resolved, run info, the per-joint metrics, the summary metrics), metrics.csv, the
-position / error / nu / torque figures and, with `log = true`, signals.csv. A shipped file can
+resolved, run info, the per-joint metrics, the summary metrics; for a Cartesian reference the
+tool's distance from its path), metrics.csv, the position / error / nu / torque figures (and
+tool_path.png for a Cartesian reference) and, with `log = true`, signals.csv. A shipped file can
 be named without its path: `python -m wamrc run thesis_B_rc`.
 """
 
@@ -28,6 +29,20 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "per-user cache)")
 
 
+def cartesian_results(spec, rollout, out_dir: Path) -> dict[str, float]:
+    """For a Cartesian reference: the tool's distance from its path (metrics.json "cartesian")
+    and tool_path.png, the tool placed by the generated kinematics."""
+    from gen.robot import load
+    from wamrc.control.linearization import load_dynamics
+    from wamrc.experiments.cartesian import plot_tool_path, tool_tracking
+
+    dynamics = load_dynamics(load(spec.robot))
+    path, stretch = spec.reference.cartesian.path, 1.0 + spec.imperfections.period_mismatch
+    plot_tool_path(path, dynamics, rollout.time, rollout.q, rollout.steady_from, out_dir / "tool_path.png", spec.name,
+                   stretch)
+    return tool_tracking(path, dynamics, rollout.time, rollout.q, rollout.steady_from, stretch)
+
+
 def main(args: argparse.Namespace) -> int:
     try:
         spec = load_experiment(args.experiment)
@@ -43,9 +58,14 @@ def main(args: argparse.Namespace) -> int:
                             "steady_from_s": resolved.steady_from}
     json_path.write_text(json.dumps(document, indent=2, sort_keys=True) + "\n")
     plot_rollout(rollout, out_dir, "rc" if resolved.repetitive.any() else "ct", spec.name)
+    if spec.reference.cartesian is not None:
+        document["cartesian"] = cartesian_results(spec, rollout, out_dir)
+        json_path.write_text(json.dumps(document, indent=2, sort_keys=True) + "\n")
     if spec.log:
         write_log(rollout, out_dir / "signals.csv")
     print_rollout(spec.name, rollout, spec.duration)
+    if "cartesian" in document:
+        print("  tool: " + ", ".join(f"{key} = {1e3 * value:.4g} mm" for key, value in document["cartesian"].items()))
     summary = rollout.summary()
     print("  " + ", ".join(f"{key} = {value:.4g}" if not isinstance(value, bool) else f"{key} = {value}"
                            for key, value in summary.items()))

@@ -311,15 +311,15 @@ def _trajectory(spec: ExperimentSpec, robot: Robot):
             return Reference(r, rd / stretch, rdd / stretch**2)
 
         return fourier, excitation.period * stretch, excitation.period, 0.0
-    if reference.csv is not None:
-        spline = _csv_reference(spec, robot.ndof)
+    if reference.csv is not None or reference.cartesian is not None:
+        spline = _csv_reference(spec, robot.ndof) if reference.csv is not None else _cartesian_reference(spec, robot)
         stretch = 1.0 + mismatch
 
         def sampled(t: np.ndarray) -> Reference:
             s = np.asarray(t) / stretch
             return Reference(spline(s), spline(s, 1) / stretch, spline(s, 2) / stretch**2)
 
-        return sampled, reference.period * stretch, reference.period, 0.0
+        return sampled, spline.period * stretch, spline.period, 0.0
     if reference.trajectory is not None:
         if reference.trajectory not in TRAJECTORIES:
             raise spec.error("reference.trajectory", f"unknown value {reference.trajectory!r}")
@@ -363,6 +363,25 @@ def _csv_reference(spec: ExperimentSpec, ndof: int) -> SampledPeriodicReference:
         return SampledPeriodicReference(table[:, 0], table[:, 1:], period)
     except ValueError as error:
         raise spec.error("reference.csv", f"{path}: {error}") from None
+
+
+def _cartesian_reference(spec: ExperimentSpec, robot: Robot) -> SampledPeriodicReference:
+    """The joint reference of the Cartesian path: damped least-squares IK through the robot's
+    generated kinematics (wamrc.experiments.cartesian), from the file's posture."""
+    from wamrc.experiments.cartesian import InverseKinematicsError, joint_reference
+
+    cartesian = spec.reference.cartesian
+    posture = np.asarray(cartesian.posture, dtype=float)
+    if posture.shape != (robot.ndof,):
+        raise spec.error("reference.cartesian.posture", f"needs {robot.ndof} joint angles, got {posture.size}")
+    for j, link in enumerate(robot.links):
+        if link.limits is not None and not link.limits[0] <= posture[j] <= link.limits[1]:
+            raise spec.error("reference.cartesian.posture", f"joint {j + 1}: {posture[j]:g} rad is outside its limits "
+                                                            f"[{link.limits[0]:g}, {link.limits[1]:g}]")
+    try:
+        return joint_reference(cartesian.path, load_dynamics(robot), posture)
+    except InverseKinematicsError as error:
+        raise spec.error("reference.cartesian", str(error)) from None
 
 
 def _check_limits(spec: ExperimentSpec, robot: Robot, t: np.ndarray, position: np.ndarray) -> None:

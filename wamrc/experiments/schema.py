@@ -15,6 +15,12 @@
     # period = 1.0              #     the period [s] (a periodic cubic spline gives r, r', r'')
     # excitation = "EXC.toml"   #   a Fourier excitation (wamrc.identification.excitation), r, r', r''
                                 #     analytic; its period is the file's
+    # [reference.cartesian]     #   the tool traces a closed curve in a plane (wamrc.experiments.cartesian),
+    # shape = "circle"          #     "circle" | "figure-eight"; center = [x, y, z] [m], base frame; radius [m];
+    # center = [0.6, 0.0, 0.2]  #     normal = [nx, ny, nz] of the plane (default [0, 0, 1]); period [s];
+    # radius = 0.1              #     posture = [q1, ...] [rad]: where the damped least-squares IK starts and
+    # period = 1.0              #     where it pulls the arm's redundancy; joints from the generated kinematics
+    # posture = [0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 0.0]
 
     [controller]
     law = "rc"                  # "rc" | "ct" on every joint, or one per joint: ["ct", "rc", ...]
@@ -76,6 +82,7 @@ from pathlib import Path
 from typing import Any
 
 from wamrc.control.repetitive import SAMPLE_TIME, THESIS_CUTOFF
+from wamrc.experiments.cartesian import SHAPES, CartesianPath
 from wamrc.experiments.imperfections import Imperfections, Payload
 from wamrc.plant.mjcf import INTEGRATORS
 from wamrc.trajectories import PeriodicReference
@@ -88,6 +95,7 @@ GAIN_FIELDS = ("ct_kp", "ct_kd", "rc_kp", "rc_kd", "rc_krc")
 DESIGN_FIELDS = ("beta", "state_weight", "input_weight", "method", "gain_margin")
 PRECISIONS = ("double", "float")
 DESCRIPTIONS = ("D0", "D1", "D2", "D3")
+CARTESIAN_FIELDS = ("shape", "center", "radius", "period", "normal", "posture")
 
 
 class ExperimentError(ValueError):
@@ -99,14 +107,25 @@ class ExperimentError(ValueError):
 
 
 @dataclass(frozen=True)
+class CartesianSpec:
+    """A Cartesian periodic reference of the tool (wamrc.experiments.cartesian): its path and the
+    posture the inverse kinematics starts from and pulls the redundancy towards."""
+
+    path: CartesianPath
+    posture: tuple[float, ...]
+
+
+@dataclass(frozen=True)
 class ReferenceSpec:
-    """Exactly one of: a thesis trajectory, per-joint periodic references, or a CSV period."""
+    """Exactly one of: a thesis trajectory, per-joint periodic references, a CSV period, a
+    Fourier excitation or a Cartesian path of the tool."""
 
     trajectory: str | None = None
     joints: tuple[PeriodicReference, ...] | None = None
     csv: Path | None = None
     period: float | None = None
     excitation: Path | None = None
+    cartesian: CartesianSpec | None = None
 
 
 @dataclass(frozen=True)
@@ -285,11 +304,15 @@ def parse_experiment(data: dict, source: Path | str = "experiment") -> Experimen
 
 
 def _reference(table: _Table, base: Path) -> ReferenceSpec:
-    table.known({"trajectory", "joint", "csv", "period", "excitation"})
-    given = [key for key in ("trajectory", "joint", "csv", "excitation") if key in table.data]
+    table.known({"trajectory", "joint", "csv", "period", "excitation", "cartesian"})
+    given = [key for key in ("trajectory", "joint", "csv", "excitation", "cartesian") if key in table.data]
     if len(given) != 1:
-        raise table.error("", f"give exactly one of trajectory, [[reference.joint]], csv or excitation, "
-                              f"got {given or 'none'}")
+        raise table.error("", f"give exactly one of trajectory, [[reference.joint]], csv, excitation or "
+                              f"[reference.cartesian], got {given or 'none'}")
+    if "cartesian" in table.data:
+        if "period" in table.data:
+            raise table.error("period", "give the Cartesian path's period in [reference.cartesian]")
+        return ReferenceSpec(cartesian=_cartesian(table.table("cartesian")))
     if "excitation" in table.data:
         if "period" in table.data:
             raise table.error("period", "an excitation file gives its own period")
@@ -332,6 +355,22 @@ def _reference(table: _Table, base: Path) -> ReferenceSpec:
 
 def _missing(table: _Table, key: str):
     raise table.error(key, "missing")
+
+
+def _cartesian(table: _Table) -> CartesianSpec:
+    """[reference.cartesian]: shape, center, radius, period and posture required, normal optional;
+    what needs the robot (the posture's length and limits, reachability) is checked by the runner."""
+    table.known(CARTESIAN_FIELDS)
+    for key in ("shape", "center", "radius", "period", "posture"):
+        if key not in table.data:
+            _missing(table, key)
+    normal = table.numbers("normal", 3) or (0.0, 0.0, 1.0)
+    if math.hypot(*normal) == 0.0:
+        raise table.error("normal", f"must not be zero, got {list(normal)}")
+    path = CartesianPath(shape=table.choice("shape", SHAPES, None), center=table.numbers("center", 3),
+                         radius=table.number("radius", positive=True), period=table.number("period", positive=True),
+                         normal=normal)
+    return CartesianSpec(path, table.numbers("posture"))
 
 
 def _controller(table: _Table, base: Path) -> ControllerSpec:
@@ -441,6 +480,11 @@ def spec_to_toml(spec: ExperimentSpec) -> dict:
         document["reference"] = {"csv": str(reference.csv), "period": reference.period}
     elif reference.excitation:
         document["reference"] = {"excitation": str(reference.excitation)}
+    elif reference.cartesian:
+        path = reference.cartesian.path
+        document["reference"] = {"cartesian": {
+            "shape": path.shape, "center": list(path.center), "radius": path.radius, "period": path.period,
+            "normal": list(path.normal), "posture": list(reference.cartesian.posture)}}
     else:
         document["reference"] = {"joint": [_without_none({f.name: getattr(j, f.name) for f in fields(j)})
                                            for j in reference.joints]}

@@ -1,4 +1,6 @@
-"""Test support: seeded random DH robot files, standard and modified, with prismatic joints.
+"""Seeded random DH robot files, standard and modified, with prismatic joints and a tool: for
+the tests (tests/test_extensions_against_pinocchio.py) and the benchmark's scale table
+(gen.bench_extensions), robots without the special geometry of the shipped arms.
 
 Each link draws its joint type (one in three prismatic), a, d, alpha and theta (exact
 "k*pi/2" strings and arbitrary floats mixed), and physical inertial data: a mass in [0.5, 4]
