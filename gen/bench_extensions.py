@@ -271,11 +271,14 @@ def run_python_table(args: argparse.Namespace) -> list[dict]:
                                                    globals=namespace)) / args.python_calls
                            for side, statement in (("ours", ours), ("pinocchio", theirs))}
                 batched = re.sub(r"\((.*)\)", lambda call: f"({call.group(1).upper()})", ours)  # (Q, QD, X)
-                per_state = min(timeit.repeat(batched, number=1, repeat=args.python_repeats, globals=namespace))
+                wall = min(timeit.repeat(batched, number=1, repeat=args.python_repeats, globals=namespace))
+                cpu = min(timeit.repeat(batched, number=1, repeat=args.python_repeats, globals=namespace,
+                                        timer=time.process_time))
                 rows.append({"robot": name, "quantity": quantity, "ours": seconds["ours"] * 1e9,
                              "pinocchio": seconds["pinocchio"] * 1e9,
-                             "mstates": args.python_states / per_state / 1e6})
-    print(f"\n{'robot':6} {'function':29} {'ours ns':>8} {'Pin. ns':>8} {'ratio':>6} {'batched Mstates/s':>17}")
+                             "mstates": args.python_states / wall / 1e6, "mstates_cpu": args.python_states / cpu / 1e6})
+    print(f"\n{'robot':6} {'function':29} {'ours ns':>8} {'Pin. ns':>8} {'ratio':>6} {'batched Mstates/s':>17} "
+          f"{'(CPU time)':>10}")
     for row in rows:
         ratio = row["ours"] / row["pinocchio"]
         derivative = row["quantity"].endswith("derivatives")
@@ -284,11 +287,12 @@ def run_python_table(args: argparse.Namespace) -> list[dict]:
             verdict += f"; batched >= {PYTHON_BATCHED_TARGET:g} M/s: " + (
                 "met" if row["mstates"] >= PYTHON_BATCHED_TARGET else "NOT met")
         print(f"{row['robot']:6} {row['quantity']:29} {row['ours']:8.0f} {row['pinocchio']:8.0f} {ratio:6.2f} "
-              f"{row['mstates']:17.2f}{verdict}")
+              f"{row['mstates']:17.2f} {row['mstates_cpu']:10.2f}{verdict}")
     print(f"\nsingle calls: best of {args.python_repeats} runs of {args.python_calls} calls (ours: a new array or "
           f"tuple returned, arguments checked; Pinocchio: its binding on the same model, {PYTHON_CALLS['tool_jacobian'][1]!r} "
           f"for the Jacobian); batched: one call on {args.python_states} random states, one thread, best of "
-          f"{args.python_repeats}")
+          f"{args.python_repeats}, states per wall second (the target's) and per CPU second of this process; "
+          f"load average {os.getloadavg()[0]:.1f}")
     return rows
 
 
