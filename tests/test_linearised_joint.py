@@ -21,6 +21,7 @@ from wamrc.control.linearised_joint import CASE1_JOINT, JointPlant, linearise, w
 from wamrc.control.linearization import description_parameters, load_dynamics
 from wamrc.control.repetitive import RepetitiveController
 from wamrc.design.lmi import DesignSpec, design_gains
+from wamrc.design.stability import LoopSpec, StabilityCheckError, rightmost_roots, sampled_check
 from wamrc.experiments.case1 import ROWS, simulate_continuous, simulate_sampled
 
 
@@ -87,7 +88,7 @@ def test_the_design_is_unchanged_to_rounding_by_the_derived_plant():
 def test_case_1_is_unchanged_to_rounding_by_the_derived_plant():
     """Table 1's two simulations (RC by forward Euler, CT by RK4), 20 s of all seven friction
     rows: the logs of the derived plant's runs equal the exact double integrator's to 1e-12 of
-    their scale, and so do the integrals Table 1 prints."""
+    their scale, and so do the integrals Table 1 prints; another plant moves the joint otherwise."""
     exact = JointPlant.double_integrator()
     for simulate, controller in ((simulate_sampled, lambda: RepetitiveController(THESIS_GAINS, len(ROWS))),
                                  (simulate_continuous, ComputedTorque)):
@@ -98,3 +99,20 @@ def test_case_1_is_unchanged_to_rounding_by_the_derived_plant():
             assert np.abs(derived - reference).max() <= 1e-12 * max(np.abs(reference).max(), 1.0), field
         for key, value in exact_run.integrals.items():
             np.testing.assert_allclose(derived_run.integrals[key], value, rtol=1e-12, atol=1e-13)
+        other = simulate(controller(), horizon=20.0, plant=JointPlant(-0.5, -0.1, 1.5))  # the plant is used
+        assert np.abs(other.q - exact_run.q).max() > 1e-4
+
+
+def test_the_checks_use_the_plants_gain_and_refuse_a_plant_that_is_not_a_double_integrator():
+    """A plant of input gain 2 is, for every check, the double integrator with the gains
+    doubled (continuous rightmost roots and the sampled spectral radius); a plant with
+    stiffness is refused by the sampled check, which discretises a double integrator."""
+    loop = LoopSpec.from_period()
+    doubled = dataclasses.replace(loop, plant=JointPlant(0.0, 0.0, 2.0))
+    exact = dataclasses.replace(loop, plant=JointPlant.double_integrator())
+    assert sampled_check(THESIS_GAINS, doubled).radius == pytest.approx(
+        sampled_check(THESIS_GAINS.scaled(2.0), exact).radius, rel=1e-12)
+    np.testing.assert_allclose(rightmost_roots(THESIS_GAINS, doubled, count=2)[0],
+                               rightmost_roots(THESIS_GAINS.scaled(2.0), exact, count=2)[0], rtol=1e-9)
+    with pytest.raises(StabilityCheckError, match="is not a double integrator"):
+        sampled_check(THESIS_GAINS, dataclasses.replace(loop, plant=JointPlant(1.0, 0.0, 1.0)))
