@@ -25,7 +25,9 @@ from typing import Sequence
 
 import casadi as ca
 
+from gen import recursive
 from gen.recursive import Inertia, JointState
+from gen.robot import Robot
 
 
 def spatial_inertia(body: Inertia) -> ca.SX:
@@ -87,11 +89,26 @@ def forward_dynamics(states: Sequence[JointState], bodies: Sequence[Inertia], qd
     return ca.vertcat(*qdd)
 
 
+def function(robot: Robot, grouped: bool = True) -> ca.Function:
+    """The ABA of `robot` with the robot file's parameters as a Function (q, qd, tau) -> qdd, no
+    drives: on the regrouped inertias the emitted path uses (gen.recursive.base_parameters; the
+    fair operation count), or with `grouped=False` on the links' own inertias in the internal
+    frames of gen.recursive (the tests' independent check)."""
+    n = robot.ndof
+    q, qd, tau = (ca.SX.sym(name, n) for name in ("q", "qd", "tau"))
+    joints, offsets = recursive.chain(robot)
+    states = recursive.joint_states(robot, joints, [q[k] for k in range(n)])
+    bodies = recursive.link_inertias(robot, robot.standard_parameters())
+    if grouped:
+        bodies = recursive.base_parameters(joints, offsets, bodies)
+    qdd = forward_dynamics(states, bodies, [qd[k] for k in range(n)], [tau[k] for k in range(n)], robot.gravity)
+    return ca.Function(f"{robot.name}_articulated_body", [q, qd, tau], [ca.cse(qdd)], ["q", "qd", "tau"], ["qdd"])
+
+
 def main(argv: list[str] | None = None) -> int:
     """Print, per shipped robot, the operation counts of the emitted forward dynamics (M = L^T D L
     and the bias) against this ABA's."""
-    from gen.drives import parameter_values
-    from gen.model import _model_parts, build_model
+    from gen.model import build_model
     from gen.opcount import count_operations
     from gen.robot import ROBOTS_DIR, load
 
@@ -99,13 +116,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'robot':8} {'LTDL of M: mul/add/div':>24} {'ABA: mul/add/div':>20}")
     for name in names:
         robot = load(name)
-        emitted = count_operations(build_model(robot).functions["forward_dynamics"])
-        q, qd, tau = (ca.SX.sym(symbol, robot.ndof) for symbol in ("q", "qd", "tau"))
-        states, bodies, rotor, _ = _model_parts(robot, parameter_values(robot, False), False, q)
-        aba = ca.Function("aba", [q, qd, tau], [ca.cse(forward_dynamics(
-            states, bodies, [qd[k] for k in range(robot.ndof)], [tau[k] for k in range(robot.ndof)], robot.gravity))])
-        counts = count_operations(aba)
-        text = [f"{c['mul']}/{c['add']}/{c['div'] + c.get('inv', 0)}" for c in (emitted, counts)]
+        counts = [count_operations(f) for f in (build_model(robot).functions["forward_dynamics"], function(robot))]
+        text = [f"{c['mul']}/{c['add']}/{c['div'] + c.get('inv', 0)}" for c in counts]
         print(f"{name:8} {text[0]:>24} {text[1]:>20}")
     print("\nmul/add/div: multiplications, additions and subtractions, divisions and reciprocals after CSE "
           "(gen.opcount); both with the same sines and cosines")

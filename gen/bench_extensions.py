@@ -44,7 +44,7 @@ import numpy as np
 
 from gen.cache import CacheError, cache_dir
 from gen.emit import write_generated
-from gen.emit.c_code import c_function, describe_operations, summary
+from gen.emit.c_code import MAX_STATEMENTS, c_function, describe_operations, summary
 from gen.model import EXTENSIONS, SymbolicModel, build_model
 from gen.opcount import count_operations
 from gen.robot import Robot, load
@@ -151,13 +151,15 @@ class Harness:
     states: Path
 
 
-def build_harness(model: SymbolicModel, scratch: Path, pin_object: Path, states: int) -> Harness:
-    """The model's C (gen.emit) compiled with the harness and Pinocchio's object into one binary."""
+def build_harness(model: SymbolicModel, scratch: Path, pin_object: Path, states: int,
+                  max_statements: int | None = MAX_STATEMENTS) -> Harness:
+    """The model's C (gen.emit, C functions of at most max_statements statements; None: one per
+    quantity) compiled with the harness and Pinocchio's object into one binary."""
     robot, name = model.robot, model.name
     folder = scratch / name
     generated = folder / "generated"
     generated.mkdir(parents=True)
-    write_generated(model, generated)
+    write_generated(model, generated, max_statements=max_statements)
     reference, _ = pinocchio_model_with_tool(robot)
     model_text, states_path = folder / "pinocchio_model.txt", folder / "states.bin"
     reference.saveToText(str(model_text))
@@ -211,7 +213,8 @@ def run_c_table(args: argparse.Namespace) -> list[dict]:
     rows = []
     with tempfile.TemporaryDirectory(prefix="gen-bench-extensions-") as scratch:
         for name in args.robots:
-            harness = build_harness(build_model(load(name)), Path(scratch), pin_object, args.states)
+            harness = build_harness(build_model(load(name)), Path(scratch), pin_object, args.states,
+                                    args.max_statements or None)
             agreement = check(harness)
             print(f"{name}: max relative difference to Pinocchio "
                   + ", ".join(f"{q} {d:.1e}" for q, d in agreement.items()), flush=True)
@@ -243,7 +246,8 @@ def print_c_table(rows: list[dict], args: argparse.Namespace) -> None:
               f"{counts.get('ours', nan):10.0f} {counts.get('pinocchio', nan):10.0f} {instruction_ratio:6.2f}  "
               f"{PINOCCHIO_NAMES[quantity]}{verdict}")
     print(f"\nwall: best of {args.repeats} runs of {args.calls} calls over {args.states} random states; instructions: "
-          f"callgrind, {args.valgrind_calls} calls; ratio = ours / Pinocchio; -O3 -march=x86-64-v3; "
+          f"callgrind, {args.valgrind_calls} calls; ratio = ours / Pinocchio; -O3 -march=x86-64-v3; C functions of at "
+          f"most {args.max_statements or 'any number of'} statements; load average {os.getloadavg()[0]:.1f}; "
           f"frame_jacobian is our tool_jacobian (pose and Jacobian) against computeFrameJacobian alone")
 
 
@@ -367,6 +371,9 @@ def parser() -> argparse.ArgumentParser:
     result.add_argument("--valgrind-calls", type=int, default=5000, help="calls under callgrind (default %(default)s)")
     result.add_argument("--build-dir", help="cache of Pinocchio's compiled side (default: bench/ of the per-user cache)")
     result.add_argument("--skip-valgrind", action="store_true", help="no instruction counts")
+    result.add_argument("--max-statements", type=int, default=MAX_STATEMENTS, metavar="K",
+                        help="C table: C functions of at most K statements; 0: one C function per quantity "
+                             "(default %(default)s)")
     result.add_argument("--skip-c", action="store_true", help="no C table")
     result.add_argument("--skip-python", action="store_true", help="no from-Python table")
     result.add_argument("--skip-scale", action="store_true", help="no generation and compilation table")

@@ -26,7 +26,28 @@ from typing import Any, Sequence
 
 import casadi as ca
 
+from gen import recursive
+
 Scalar = Any
+
+
+def inverse_dynamics_derivatives(states: Sequence[recursive.JointState], bodies: Sequence[recursive.Inertia],
+                                 q: ca.SX, qd: Sequence[Scalar], qdd: Sequence[Scalar], gravity: recursive.Vec,
+                                 rotor: Sequence[Scalar] | None = None) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """(tau, d tau/dq, d tau/dqd) of the customised Newton-Euler algorithm (module docstring);
+    `states` are of the joint symbols q."""
+    torque = ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd, qdd, gravity, rotor))
+    twice = recursive.coriolis_matrix(states, [body.scaled(2.0) for body in bodies], qd)  # 2 C, exact for numbers
+    return torque, forward_mode_jacobian(torque, q), ca.vertcat(*[ca.horzcat(*row) for row in twice])
+
+
+def forward_dynamics_derivatives(acceleration: Sequence[Scalar], inverse: ca.SX, qdd: ca.SX, dtau_dq: ca.SX,
+                                 dtau_dqd: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """(d qdd/dq, d qdd/dqd) = -M^-1 (d tau/dq, d tau/dqd) at qdd = `acceleration` (the forward
+    dynamics' value; `dtau_dq` is a graph of the symbols `qdd`, substituted by it)."""
+    at_acceleration = ca.substitute(dtau_dq, qdd, ca.vertcat(*acceleration))
+    negative = -inverse  # negated once, not per product
+    return negative @ at_acceleration, negative @ dtau_dqd
 
 
 def forward_mode_jacobian(outputs: ca.SX, inputs: ca.SX) -> ca.SX:
@@ -34,8 +55,3 @@ def forward_mode_jacobian(outputs: ca.SX, inputs: ca.SX) -> ca.SX:
     n = inputs.numel()
     seeds = ca.DM.eye(n)
     return ca.horzcat(*[ca.jtimes(outputs, inputs, seeds[:, j]) for j in range(n)])
-
-
-def substitute(expression: ca.SX, symbols: ca.SX, values: Sequence[Scalar]) -> ca.SX:
-    """`expression` with `symbols` replaced by `values` (a graph of SX: nothing re-derived)."""
-    return ca.substitute(expression, symbols, ca.vertcat(*values))

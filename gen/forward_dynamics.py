@@ -23,7 +23,6 @@ Everything is written on lists of SX scalars (or floats), like gen.recursive.
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from typing import Any, Sequence
 

@@ -202,9 +202,8 @@ def _extensions(robot: Robot, p: list[Any], drives: bool, symbols: dict[str, ca.
     states, bodies, rotor, _ = _model_parts(robot, p, drives, q)
     gravity = tuple(float(g) for g in robot.gravity)
     qd_list = [qd[k] for k in range(n)]
-    torque = ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd_list, [qdd[k] for k in range(n)], gravity, rotor))
-    dtau_dq = derivatives.forward_mode_jacobian(torque, q)
-    dtau_dqd = _matrix(recursive.coriolis_matrix(states, [body.scaled(2.0) for body in bodies], qd_list))  # 2 C
+    torque, dtau_dq, dtau_dqd = derivatives.inverse_dynamics_derivatives(
+        states, bodies, q, qd_list, [qdd[k] for k in range(n)], gravity, rotor)
     tool, jacobian = frames.tool_jacobian(robot, q)
     result: dict[str, ca.SX | tuple[ca.SX, ...]] = {
         "inverse_dynamics_derivatives": (torque, dtau_dq, dtau_dqd),
@@ -220,11 +219,11 @@ def _extensions(robot: Robot, p: list[Any], drives: bool, symbols: dict[str, ca.
         acceleration, factors = forward_dynamics.forward_dynamics(mass, bias, [tau[k] for k in range(n)])
         inverse = _matrix(forward_dynamics.inverse(factors))
         qdd_value = ca.vertcat(*acceleration)
-        at_acceleration = derivatives.substitute(dtau_dq, qdd, acceleration)
         result.update({
             "forward_dynamics": qdd_value,
             "mass_matrix_inverse": inverse,
-            "forward_dynamics_derivatives": (qdd_value, (-inverse) @ at_acceleration, (-inverse) @ dtau_dqd, inverse),
+            "forward_dynamics_derivatives": (qdd_value, *derivatives.forward_dynamics_derivatives(
+                acceleration, inverse, qdd, dtau_dq, dtau_dqd), inverse),
         })
     return result
 

@@ -28,8 +28,7 @@ from gen.emit import check, emit, file_names, write_generated
 from gen.emit.c_code import c_function
 from gen.emit.instructions import UnsupportedOperation, c_literal, translate
 from gen.emit.units import group_of
-from gen.model import (INPUT_NAMES, MATRIX_OUTPUTS, OUTPUT_NAMES, PARAMETER_FREE, QUANTITIES, STACKED_TRANSFORMS,
-                       build_model)
+from gen.model import INPUT_NAMES, MATRIX_OUTPUTS, OUTPUT_NAMES, PARAMETER_FREE, STACKED_TRANSFORMS, build_model
 from gen.opcount import count_operations
 from gen.robot import load
 from wamrc.dynamics.compiled import STRICT_FLAGS, CompiledDynamics, CompileError

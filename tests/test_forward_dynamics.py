@@ -11,8 +11,7 @@ import numpy as np
 import pytest
 
 from gen import articulated_body, forward_dynamics
-from gen.drives import parameter_values
-from gen.model import _model_parts, build_model
+from gen.model import build_model
 from gen.opcount import count_operations
 from gen.robot import load
 
@@ -45,16 +44,13 @@ def test_exact_zeros_of_m_stay_zeros():
 @pytest.mark.parametrize("name", ["wam7", "panda", "ur5", "planar2", "tests/robots/prismatic_standard.toml",
                                   "tests/robots/prismatic_modified.toml"])
 def test_the_emitted_forward_dynamics_equals_the_articulated_body_algorithm_and_inverts_tau(name):
-    """20 random states: |FD - ABA| <= 1e-10 relative, and tau(q, qd, FD(q, qd, tau)) = tau."""
+    """20 random states: |FD - ABA| <= 1e-10 relative (the ABA on the links' own inertias, the
+    emitted path on the regrouped ones), and tau(q, qd, FD(q, qd, tau)) = tau."""
     robot = load(name)
-    n = robot.ndof
     model = build_model(robot)
-    q, qd, tau = (ca.SX.sym(symbol, n) for symbol in ("q", "qd", "tau"))
-    states, bodies, rotor, _ = _model_parts(robot, parameter_values(robot, False), False, q)
-    aba = ca.Function("aba", [q, qd, tau], [articulated_body.forward_dynamics(
-        states, bodies, [qd[k] for k in range(n)], [tau[k] for k in range(n)], robot.gravity)])
+    aba = articulated_body.function(robot, grouped=False)
     rng = np.random.default_rng(3)
-    for q0, qd0, tau0 in rng.uniform(-2.0, 2.0, (20, 3, n)):
+    for q0, qd0, tau0 in rng.uniform(-2.0, 2.0, (20, 3, robot.ndof)):
         qdd = np.asarray(model.functions["forward_dynamics"](q0, qd0, tau0)).ravel()
         reference = np.asarray(aba(q0, qd0, tau0)).ravel()
         assert np.linalg.norm(qdd - reference) <= 1e-10 * np.linalg.norm(reference)
@@ -67,10 +63,6 @@ def test_the_factorisation_costs_fewer_operations_than_the_articulated_body_algo
     """The README's choice: on the 6- and 7-DOF arms the emitted M = L^T D L path takes at most
     70 % of the ABA's multiplications and additions (`python -m gen.articulated_body`)."""
     robot = load(name)
-    n = robot.ndof
     emitted = count_operations(build_model(robot).functions["forward_dynamics"])
-    q, qd, tau = (ca.SX.sym(symbol, n) for symbol in ("q", "qd", "tau"))
-    states, bodies, _, _ = _model_parts(robot, parameter_values(robot, False), False, q)
-    aba = count_operations(ca.Function("aba", [q, qd, tau], [ca.cse(articulated_body.forward_dynamics(
-        states, bodies, [qd[k] for k in range(n)], [tau[k] for k in range(n)], robot.gravity))]))
+    aba = count_operations(articulated_body.function(robot))
     assert emitted["mul"] + emitted["add"] <= 0.7 * (aba["mul"] + aba["add"])
