@@ -7,11 +7,13 @@ numbers against the thesis, not against themselves.
 from __future__ import annotations
 
 import argparse
+import cmath
 import csv
 import math
 
 import numpy as np
 import pytest
+from figure_check import Drawn, curves
 
 from wamrc.experiments import case1
 
@@ -119,10 +121,25 @@ def test_swapped_cell_shows_our_value_for_its_own_row(runs):
     assert "the printed value is ours for row (0.01, 0), 0.0054" in text
 
 
+def euler_steady_error(kp: float, kd: float, sample_time: float, amplitude: float = 0.3,
+                       frequency: float = 1.0) -> float:
+    """int_17^60 |e| dt of forward Euler's CT loop in steady state, in closed form: with
+    x1' = x2, x2' = u by Euler, X1 = Ts^2 / (z - 1)^2 U, and u = r'' + KD (r' - x2) + KP (r - x1),
+    the sinusoid r = a sin(w t) leaves e = r - x1 of amplitude a |1 - (KP + j w KD - w^2) /
+    ((z - 1)^2 / Ts^2 + KD (z - 1) / Ts + KP)| at z = exp(j w Ts); |sin| averages 2 / pi over
+    the 43 periods (the offset's error is 0)."""
+    w = 2.0 * math.pi * frequency
+    z = cmath.exp(1j * w * sample_time)
+    tracked = (kp + 1j * w * kd - w * w) / ((z - 1.0) ** 2 / sample_time ** 2 + kd * (z - 1.0) / sample_time + kp)
+    return amplitude * abs(1.0 - tracked) * 43.0 * 2.0 / math.pi
+
+
 def test_forward_euler_does_not_reproduce_the_ct_columns(runs):
-    """Errata: Euler at 1 ms gives int_17^60 |e| = 0.032 for CT at d = 0, not 0.0000."""
+    """Errata: Euler at 1 ms gives int_17^60 |e| = 0.032 for CT at d = 0, not 0.0000: the Euler
+    loop's steady error in closed form (0.031945) to 0.1 %."""
     euler = runs["CT Euler"]
     assert ours(euler, (0.0, 0.0), "e", "17-60") == pytest.approx(0.0319, abs=5e-5)
+    assert ours(euler, (0.0, 0.0), "e", "17-60") == pytest.approx(euler_steady_error(64.0, 16.0, 1e-3), rel=1e-3)
     assert at_printed_resolution(ours(euler, (0.0, 0.0), "u", "17-60"), "u") != 324.2
     assert ours(runs["CT"], (0.0, 0.0), "e", "0-60") < 1e-10
 
@@ -145,8 +162,49 @@ def test_reports_and_figures(runs, tmp_path):
     first = next(line for line in swapped if (line["d0"], line["d1"], line["quantity"]) ==
                  ("0", "0.01", "e"))
     assert round(float(first["ours"]), 4) == 0.0034 and first["thesis"] == "0.0054"
-    for path in case1.figures(tmp_path, runs["RC"], runs["CT"]):
-        assert path.stat().st_size > 20_000 and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+
+def test_figures_show_the_runs_and_the_corrected_peak(runs, tmp_path, monkeypatch):
+    """Figs. 9-11 plot the runs' own q, r, e and u of the figure row (0-60 s and the zoom), each
+    PNG the figure's; Fig. 6's magnitudes are 20 log10 |1 / (1 - e^(-j w L) F)| computed here,
+    and the delay correction (eq. 139) is what it claims: the corrected element's first
+    resonance sits at 1 / L_Ref = 1 Hz (to the plot's 0.0012 Hz grid), the uncorrected filtered
+    one's below it (at 1 / (L + 1 / wc))."""
+    drawn = Drawn(monkeypatch, case1)
+    rc, ct = runs["RC"], runs["CT"]
+    paths = case1.figures(tmp_path, rc, ct)
+    assert [path.name for path in paths] == ["fig6_repetitive_bode.png", "fig9_position.png", "fig10_error.png",
+                                              "fig11_control.png"]
+    i, j = rc.rows.index(case1.FIGURE_ROW), ct.rows.index(case1.FIGURE_ROW)
+    expected = {"fig9_position.png": {"RC": rc.q[:, i], "CT": ct.q[:, j], "reference": rc.r},
+                "fig10_error.png": {"RC": rc.e[:, i], "CT": ct.e[:, j]},
+                "fig11_control.png": {"RC": rc.u[:, i], "CT": ct.u[:, j]}}
+    for name, signals in expected.items():
+        full, zoom = drawn[name].axes[:2]
+        drawn_full, drawn_zoom = curves(full), curves(zoom)
+        assert set(drawn_full) == set(drawn_zoom) == set(signals), name
+        for label, values in signals.items():
+            np.testing.assert_array_equal(drawn_full[label][0], rc.t)
+            np.testing.assert_array_equal(drawn_full[label][1], values)
+            window = drawn_zoom[label][0]
+            assert window[0] >= 57.0 - 1e-9 and window[-1] <= 60.0 + 1e-9 and len(window) > 100
+            np.testing.assert_array_equal(drawn_zoom[label][1], values[np.isin(rc.t, window)])
+    magnitude = curves(drawn["fig6_repetitive_bode.png"].axes[0])
+    period, cutoff = 1.0, 8.0 * math.pi
+    peaks = {}
+    for label, (hertz, decibels) in magnitude.items():
+        s = 2j * np.pi * hertz
+        # eq. 139 solved here: the filter's phase lag atan(w0 / wc) taken off the delay at w0 = 2 pi / L
+        delay = (2.0 * math.pi - math.atan(2.0 * math.pi / cutoff)) / (2.0 * math.pi) if label.startswith(
+            "corrected") else period
+        element = np.exp(-s * delay) * (1.0 if label.startswith("ideal") else cutoff / (s + cutoff))
+        np.testing.assert_allclose(decibels, 20.0 * np.log10(np.abs(1.0 / (1.0 - element))), rtol=1e-12, atol=1e-12)
+        first = hertz < 1.5
+        peaks[label.split(" ")[0]] = hertz[first][np.argmax(decibels[first])]
+    step = hertz[1] - hertz[0]
+    assert abs(peaks["corrected"] - 1.0 / period) <= step
+    assert peaks["filtered"] == pytest.approx(1.0 / (period + 1.0 / cutoff), abs=0.01)
 
 
 def test_cli_options():

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomli_w
+from figure_check import Drawn, bars, curves
 
 from gen.base_parameters import base_parameters
 from gen.drives import parameter_values
@@ -38,6 +39,7 @@ from wamrc.__main__ import main as wamrc_main
 from wamrc.dynamics.compiled import CompiledDynamics
 from wamrc.identification.consistent import consistent_estimate, inconsistent_links, pseudo_inertia
 from wamrc.identification.filtering import DEFAULT_CUTOFF
+from wamrc.identification import report as report_module
 from wamrc.identification.identify import Model, identify, regression
 from wamrc.identification.least_squares import estimate
 from wamrc.identification.log import log_text, read_log
@@ -90,9 +92,10 @@ def write_log(path: Path, t, q, tau, qd) -> Path:
 
 
 def run_identify(capsys, *arguments: str) -> tuple[int, str, str]:
-    """`python -m wamrc identify ARGUMENTS` in this process: (status, stdout, stderr)."""
+    """`python -m wamrc identify ARGUMENTS --torque sampled` (the synthetic torque is MuJoCo's
+    inverse dynamics at the samples, not a held command) in this process: (status, stdout, stderr)."""
     try:
-        status = wamrc_main(["identify", *map(str, arguments)])
+        status = wamrc_main(["identify", *map(str, arguments), "--torque", "sampled"])
     except SystemExit as exit_:
         status = exit_.code
     captured = capsys.readouterr()
@@ -165,7 +168,13 @@ def test_noise_free_data_give_the_base_parameters_and_a_file_that_regenerates(fo
     assert relative.max() <= 1e-6
 
 
-def test_noisy_data_estimates_within_their_deviations_and_predict_held_out_torque(folder, truth, model, capsys):
+def test_noisy_data_estimates_within_their_deviations_and_predict_held_out_torque(folder, truth, model, capsys,
+                                                                                monkeypatch):
+    """Noisy data: most LS errors within 3 sigma, the held-out torque predicted to HELDOUT on
+    joints 1-4, LS inconsistent and the SDP consistent; and the report's figures draw what they say: the held-out measured and predicted
+    torque of every joint (the identified file's prediction, computed here), and every base
+    parameter's LS error in sigmas against the truth with the 3-sigma lines."""
+    drawn = Drawn(monkeypatch, report_module)
     true = load(truth)
     data = write_log(folder / "noisy.csv", *noisy(true, seed=2))
     heldout = write_log(folder / "heldout.csv", *noisy(true, seed=3))
@@ -181,15 +190,28 @@ def test_noisy_data_estimates_within_their_deviations_and_predict_held_out_torqu
     # the held-out prediction of the written file, computed here from its own parameters
     written = load(out)
     assert written.warnings == ()
-    identification = identify(model, read_log(data))
+    identification = identify(model, read_log(data), torque="sampled")
     held = read_log(heldout)
-    validation = regression(model, held, DEFAULT_CUTOFF)
+    validation = regression(model, held, DEFAULT_CUTOFF, "sampled")
     beta_file = model.base.values(parameter_values(written, True))
     residual = validation.torque - validation.regressor @ beta_file
     relative = np.sqrt(np.mean(residual ** 2, axis=0) / np.mean(validation.torque ** 2, axis=0))
     print(f"noisy: held-out torque RMS error per joint [% of RMS torque] {np.round(100 * relative, 2)}")
     assert relative[:4].max() <= HELDOUT
-    assert (report / "torque_heldout.png").stat().st_size > 0 and (report / "parameter_errors.png").stat().st_size > 0
+    heldout_figure = drawn["torque_heldout.png"]
+    kept = validation.log.t[validation.filtering.kept(validation.log.samples)]
+    predicted = validation.regressor @ identification.beta_sdp
+    for j, axes in enumerate(heldout_figure.axes[:7]):
+        lines = curves(axes)
+        np.testing.assert_array_equal(lines["measured (filtered)"][0], kept)
+        np.testing.assert_array_equal(lines["measured (filtered)"][1], validation.torque[:, j])
+        np.testing.assert_allclose(lines["identified file"][1], predicted[:, j], rtol=0,
+                                   atol=1e-12 * np.abs(predicted[:, j]).max())
+        np.testing.assert_allclose(lines["identified file"][1], (validation.regressor @ beta_file)[:, j], rtol=0,
+                                   atol=1e-9 * np.abs(predicted[:, j]).max())  # the file's parameters, repr-rounded
+    errors = drawn["parameter_errors.png"].axes[0]
+    np.testing.assert_allclose(bars(errors), z, rtol=1e-12, atol=1e-12)
+    assert sorted(line.get_ydata()[0] for line in errors.get_lines()) == [-3.0, 3.0]
 
     inconsistent = inconsistent_links(identification.pi_ls, 7)
     print(f"noisy: links inconsistent, LS (nominal-completed): {inconsistent}; SDP: "
@@ -265,7 +287,7 @@ def test_the_estimate_does_not_depend_on_rounding(model, clean):
     """A relative perturbation of 1e-15 of the torque (rounding level) moves the LS estimate by
     rounding-level amounts only, and the SDP estimate stays consistent: the result does not
     depend on BLAS's summation order."""
-    data = regression(model, read_log(clean["path"]), DEFAULT_CUTOFF)
+    data = regression(model, read_log(clean["path"]), DEFAULT_CUTOFF, "sampled")
     rng = np.random.default_rng(6)
     first = estimate(data.regressor, data.torque)
     second = estimate(data.regressor, data.torque * (1.0 + 1e-15 * rng.normal(size=data.torque.shape)))
@@ -321,7 +343,7 @@ BAD_LOGS = ["missing column", "unknown column", "duplicate column", "partial qd"
 def assert_refused(status: int, stderr: str, named: Path, field: str, phrase: str, written: list[Path]) -> None:
     lines = stderr.splitlines()
     assert status == 2 and len(lines) == 1, stderr
-    assert lines[0].startswith(f"python -m wamrc identify: {named}: {field}: "), lines[0]
+    assert lines[0].startswith(f"python -m wamrc identify: error: {named}: {field}: "), lines[0]
     assert phrase in lines[0], lines[0]
     assert not any(path.exists() for path in written)
 
@@ -385,7 +407,7 @@ def test_a_missing_log_and_a_bad_robot_file(folder, capsys):
 def test_sixty_seconds_of_noisy_data(folder, truth, model):
     """The benchmark's case (60 s at 1 kHz, quantised q, torque noise): the same accuracy."""
     data = write_log(folder / "sixty.csv", *noisy(load(truth), seed=7, duration=60.0))
-    identification = identify(model, read_log(data))
+    identification = identify(model, read_log(data), torque="sampled")
     z = (identification.ls.beta - beta_true(truth)) / identification.ls.sigma
     assert np.mean(np.abs(z) <= 3.0) >= 0.9
     assert inconsistent_links(identification.pi, 7) == []

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gen.robot import Robot
 from wamrc.dynamics.compiled import CompiledDynamics
 from wamrc.trajectories import SampledPeriodicReference
 
@@ -77,6 +78,21 @@ class CartesianPath:
         else:
             planar = np.sin(s) * u + 0.5 * np.sin(2.0 * s) * v
         return np.asarray(self.center) + self.radius * planar
+
+
+def reach(robot: Robot) -> float:
+    """An upper bound of the tool's distance from the base origin over every q: each DH frame
+    sits at most sqrt(a^2 + d^2) from the one before (d plus its joint's largest |q| for a
+    prismatic joint), the tool |xyz| from the last; inf if a prismatic joint has no limits."""
+    total = math.hypot(*robot.tool.xyz)
+    for link in robot.links:
+        d = abs(link.d)
+        if not link.revolute:
+            if link.limits is None:
+                return math.inf
+            d += max(abs(limit) for limit in link.limits)
+        total += math.hypot(link.a, d)
+    return total
 
 
 def solve_position(dynamics: CompiledDynamics, target: np.ndarray, q: np.ndarray, posture: np.ndarray,

@@ -29,16 +29,19 @@ import numpy as np
 
 from gen.base_parameters import BaseParameters, base_parameters
 from gen.drives import drive_kinds, parameter_values
-from gen.robot import NAME_MAX_LENGTH, NAME_PATTERN, Robot, RobotFileError, load
-from wamrc.cli import input_error
+from gen.files import UnreadableFile, check_utf8_path, shown, write_atomically
+from gen.robot import NAME_MAX_LENGTH, NAME_PATTERN, NAME_RULE, Robot, RobotFileError
+from wamrc.cli import check_output_file, input_error, warn
 from wamrc.dynamics.compiled import CompiledDynamics
 from wamrc.dynamics.generated import GeneratedCodeError, find_generated
 from wamrc.identification.consistent import (PRIOR_WEIGHT, ConsistencyError, completed_standard,
                                              consistent_estimate, inconsistent_links)
-from wamrc.identification.filtering import DEFAULT_CUTOFF, ORDER, SAVGOL_ORDER, Filtering
+from wamrc.identification.filtering import DEFAULT_CUTOFF, ORDER, SAVGOL_ORDER, TORQUES, Filtering
 from wamrc.identification.least_squares import WEIGHTINGS, Estimate, ExcitationError, estimate
 from wamrc.identification.log import Log, LogError, read_log
-from wamrc.identification.robot_file import identified_text, load_robot, write_atomically
+from wamrc.identification.robot_file import identified_text, load_robot
+from wamrc.identification import sanity
+from wamrc.identification.sanity import FIT_LIMIT
 
 COMMAND = "identify"
 THREADS = 2  # of the batched regressor
@@ -78,6 +81,7 @@ class Regression:
     filtering: Filtering
     regressor: np.ndarray
     torque: np.ndarray
+    sampling: str = "held"  # filtering.TORQUES
 
 
 @dataclass(frozen=True)
@@ -104,8 +108,9 @@ class Identification:
         return np.sqrt(np.mean(residual ** 2, axis=0) / np.mean(data.torque ** 2, axis=0))
 
 
-def regression(model: Model, log: Log, cutoff: float) -> Regression:
-    """The filtered, decimated regressor and torque of `log` (filtering module docstring)."""
+def regression(model: Model, log: Log, cutoff: float, torque: str = "held") -> Regression:
+    """The filtered, decimated regressor and torque of `log`, whose torque is `torque` ("held"
+    over each sample interval or "sampled", filtering.TORQUES; filtering module docstring)."""
     try:
         filtering = Filtering(cutoff, 1.0 / log.interval)
     except ValueError as error:
@@ -117,21 +122,22 @@ def regression(model: Model, log: Log, cutoff: float) -> Regression:
             f"{model.base.count} base parameters at a cut-off of {cutoff:g} Hz: at least {needed} "
             f"({needed * log.interval:.3g} s: {filtering.trim} trimmed at either end, then more than one "
             f"decimated sample in {filtering.decimation} per base parameter)")
-    q, qd, qdd = filtering.states(log.q, log.qd)
+    q, qd, qdd, tau = filtering.rows(log.q, log.qd, log.tau, torque)
     full = model.dynamics.base_regressor(q, qd, qdd, threads=THREADS)
     kept = filtering.kept(log.samples)
     flat = full.reshape(log.samples, -1)
     regressor = filtering.low_pass(flat)[kept].reshape(len(kept), *full.shape[1:])
-    return Regression(log, filtering, regressor, filtering.low_pass(log.tau)[kept])
+    return Regression(log, filtering, regressor, filtering.low_pass(tau)[kept], torque)
 
 
 def identify(model: Model, log: Log, cutoff: float = DEFAULT_CUTOFF, weighting: str = "wls",
-             prior_weight: float = PRIOR_WEIGHT) -> Identification:
-    """Steps 1-3 of the module docstring; raises IdentificationError naming the bad input."""
+             prior_weight: float = PRIOR_WEIGHT, torque: str = "held") -> Identification:
+    """Steps 1-3 of the module docstring (`torque`: how the log's torque was sampled,
+    filtering.TORQUES); raises IdentificationError naming the bad input."""
     _check_joints(model.robot, log)
     seconds = {}
     start = time.perf_counter()
-    data = regression(model, log, cutoff)
+    data = regression(model, log, cutoff, torque)
     try:
         ls = estimate(data.regressor, data.torque, weighting)
     except ExcitationError as error:
@@ -183,8 +189,10 @@ def header(identification: Identification) -> list[str]:
         f"({log.samples * log.interval:.6g} s), qd {'measured' if log.qd is not None else 'from q'}.",
         f"Filtering: Butterworth order {ORDER}, zero-phase (forward-backward), cut-off {filtering.cutoff:g} Hz, on q"
         f"{', qd' if log.qd is not None else ''} and, in parallel, on tau and every regressor column;",
-        f"Savitzky-Golay derivatives (degree {SAVGOL_ORDER}, window {2 * filtering.half_window + 1}); "
-        f"decimation 1:{filtering.decimation}; {filtering.trim} samples trimmed at either end; "
+        (f"Savitzky-Golay derivatives (degree {SAVGOL_ORDER}, window {2 * filtering.half_window + 1}); "
+         if data.sampling == "sampled" else
+         "torque held over each sample: rows averaged over two intervals from q (sampled-data model); ")
+        + f"decimation 1:{filtering.decimation}; {filtering.trim} samples trimmed at either end; "
         f"{data.torque.shape[0]} samples used.",
         f"Least squares: {ls.weighting.upper()} on {model.base.count} base parameters "
         f"(per-joint noise sigma [N m]: {', '.join(f'{s:.3g}' for s in ls.joint_sigma)}).",
@@ -208,6 +216,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--name", default=None, help="the identified robot's name (default: ROBOT's name + _id)")
     parser.add_argument("--cutoff", type=float, default=DEFAULT_CUTOFF, metavar="HZ",
                         help="low-pass cut-off of q, qd, tau and the regressor (default %(default)s Hz)")
+    parser.add_argument("--torque", choices=TORQUES, default="held",
+                        help="the log's torque: held over each sample interval (a controller's command, what collect "
+                             "logs; default) or sampled (an instantaneous measurement)")
     parser.add_argument("--weighting", choices=WEIGHTINGS, default="wls",
                         help="least squares weighted per joint by its noise variance (wls, default) or ordinary (ols)")
     parser.add_argument("--prior-weight", type=float, default=PRIOR_WEIGHT, metavar="LAMBDA",
@@ -222,19 +233,24 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="a held-out log: the report's torque prediction (torque_heldout.png)")
     parser.add_argument("--truth", default=None, metavar="FILE",
                         help="the true robot file of simulated data: the report's parameter errors")
+    parser.add_argument("--max-residual", type=float, default=FIT_LIMIT, metavar="FRACTION",
+                        help="refuse a fit whose identified file leaves more than this share of a joint's RMS torque "
+                             "unexplained, and clearly more than least squares (default %(default)s: worse than no "
+                             "torque at all; wamrc.identification.sanity)")
 
 
 def main(args: argparse.Namespace) -> int:
+    check_output_file(COMMAND, args.out)
     try:
         identification, extras = _run(args)
+        text, identified = _verdict(args, identification, extras["name"])
     except (IdentificationError, RobotFileError, LogError, GeneratedCodeError) as error:
         raise input_error(COMMAND, str(error)) from None
-    text = identified_file_text(identification, extras["name"])
     try:
         write_atomically(args.out, text)
     except OSError as error:
         raise input_error(COMMAND, f"{args.out}: --out: {error.strerror or error}") from None
-    for warning in load(args.out).warnings:
+    for warning in identified.warnings:
         print(f"warning: {warning}")
     print(f"wrote {args.out} ({identification.model.base.count} base parameters; least squares "
           f"{identification.seconds['least_squares']:.2f} s, consistent estimate {identification.seconds['consistent']:.2f} s)")
@@ -249,15 +265,39 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+def _verdict(args: argparse.Namespace, identification: Identification, name: str) -> tuple[str, Robot]:
+    """The identified file's text and the Robot the generator reads from it, after the checks of
+    wamrc.identification.sanity: its torque warnings printed, a fit it cannot honestly give or a
+    file the generator refuses an IdentificationError."""
+    for warning in sanity.torque_warnings(identification) + sanity.fit_warnings(identification):
+        warn(COMMAND, warning)
+    problem = sanity.fit_problem(identification, args.max_residual)
+    if problem:
+        raise IdentificationError(problem)
+    text = identified_file_text(sanity.without_rounding_negatives(identification), name)
+    identified, problem = sanity.generator_problem(text, args.out)
+    if problem:
+        raise IdentificationError(problem)
+    return text, identified
+
+
 def _run(args: argparse.Namespace) -> tuple[Identification, dict]:
     """Every check and computation before anything is written."""
     robot = load_robot(args.robot)
-    name = args.name if args.name is not None else robot.name[:NAME_MAX_LENGTH - 3] + "_id"
+    name = args.name if args.name is not None else robot.name[:NAME_MAX_LENGTH - 3].rstrip("_") + "_id"
     if not NAME_PATTERN.match(name) or len(name) > NAME_MAX_LENGTH:
-        raise IdentificationError(f"--name: {name!r} is not a robot name ([a-z][a-z0-9_]*, at most "
+        raise IdentificationError(f"--name: {shown(name)} is not a robot name ({NAME_RULE}, at most "
                                   f"{NAME_MAX_LENGTH} characters)")
     if not args.prior_weight >= 0.0 or not np.isfinite(args.prior_weight):
         raise IdentificationError(f"--prior-weight: must be a finite number >= 0, got {args.prior_weight}")
+    if not 0.0 < args.max_residual < np.inf:
+        raise IdentificationError(f"--max-residual: must be a positive fraction, got {args.max_residual}")
+    for flag, path in (("--out", args.out), ("--data", args.data), ("--report", args.report),
+                       ("--validate", args.validate)):
+        try:
+            check_utf8_path(path or "")
+        except UnreadableFile as error:
+            raise IdentificationError(f"{path}: {flag}: {error.reason}") from None
     if not args.out.parent.is_dir():
         raise IdentificationError(f"{args.out}: --out: the folder {args.out.parent} does not exist")
     if args.out.is_dir():
@@ -266,6 +306,11 @@ def _run(args: argparse.Namespace) -> tuple[Identification, dict]:
         raise IdentificationError(f"{args.report}: --report: exists and is not a folder")
     log = read_log(args.data)
     _check_joints(robot, log)
+    problem = sanity.zero_torque(log)
+    if problem:
+        raise IdentificationError(problem)
+    for warning in sanity.position_warnings(robot, log):
+        warn(COMMAND, warning)
     validation_log = read_log(args.validate) if args.validate is not None else None
     if validation_log is not None:
         _check_joints(robot, validation_log)
@@ -279,6 +324,6 @@ def _run(args: argparse.Namespace) -> tuple[Identification, dict]:
         if isinstance(error, (GeneratedCodeError, RobotFileError)):
             raise
         raise IdentificationError(f"--generated: {error}") from None
-    identification = identify(model, log, args.cutoff, args.weighting, args.prior_weight)
-    validation = regression(model, validation_log, args.cutoff) if validation_log is not None else None
+    identification = identify(model, log, args.cutoff, args.weighting, args.prior_weight, args.torque)
+    validation = regression(model, validation_log, args.cutoff, args.torque) if validation_log is not None else None
     return identification, {"name": name, "validation": validation, "truth": truth}
