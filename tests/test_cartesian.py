@@ -95,7 +95,10 @@ def test_bad_fields_are_one_line_errors(change, field, reason):
 
 
 @pytest.mark.parametrize("change, reason", [
-    ({"center": [3.0, 0.0, 0.3]}, "the tool does not reach the path at t = 0 s"),
+    ({"center": [3.0, 0.0, 0.3]}, "the path comes 3.027 m from the base, beyond the 0.9568 m the tool of wam7 can "
+                                  "reach"),
+    ({"center": [0.0, 0.0, 0.94], "radius": 0.01, "normal": [0.0, 0.0, 1.0]},
+     "the tool does not reach the path at t = 0 s"),  # within that bound, above the arm stretched upright
     ({"posture": POSTURE[:6]}, "needs 7 joint angles, got 6"),
     ({"posture": [0.0, 2.5, 0.0, 1.5, 0.0, 0.9, 0.0]}, "joint 2: 2.5 rad is outside its limits"),
 ])

@@ -8,7 +8,9 @@
 - output stays under --out: names like '../..', absolute paths, NUL or 300 characters are
   refused; a diverging plant writes no MUJOCO_LOG.TXT;
 - values a user can type: lo > hi, a negative std, a q of 1e308, a non-physical payload, a
-  log header naming column q999999999, case2's baselines' plots;
+  log header naming column q999999999, case2's baselines' plots; a Cartesian reference's NaN or
+  huge radius, a path out of the arm's reach, an unknown plane field, a posture of 100000 angles,
+  a period below a sample (each before the inverse kinematics runs);
 - runs that tell the truth: an unbounded run and one that reaches a joint limit exit 3 with
   one line (0 with --allow-unbounded), a diverged one exits 3, gains not certified in the loop
   as built warn (exit 2 with --require-as-built), `gains = "design"` with a missing field fails
@@ -504,3 +506,58 @@ def test_identify_never_writes_a_file_the_generator_refuses(logs, tmp_path, monk
     assert "never.toml: link[7].rotor_inertia: the identified parameters are not a valid robot file (must not be " \
            "negative" in stderr and not (tmp_path / "never.toml").exists()
     os.remove(tmp_path / "id.toml")
+
+
+CARTESIAN = ('duration = 0.2\n[reference.cartesian]\nshape = "circle"\ncenter = [0.669, 0.0, 0.258]\nradius = 0.1\n'
+             'normal = [1.0, 0.0, 0.0]\nperiod = 1.0\nposture = [0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 0.0]\n'
+             '[controller]\nlaw = "ct"\n')
+
+
+@pytest.mark.parametrize("line, message", [
+    ("radius = nan", "reference.cartesian.radius: must be a finite number, got nan"),
+    ("radius = -inf", "reference.cartesian.radius: must be a finite number"),
+    ("radius = 1e308", "reference.cartesian.radius: must be at most 1e+50 in magnitude"),
+    ("radius = 0.0", "reference.cartesian.radius: must be positive"),
+    ("radius = 1e40", "reference.cartesian: the path comes 1e+40 m from the base, beyond the 0.9568 m"),
+    (f"center = [{10 ** 400}, 0.0, 0.0]", "reference.cartesian.center[0]: must be at most 1e+50 in magnitude, got "
+                                           "an integer of 401 digits"),
+    ("center = [1e49, 0.0, 0.0]", "reference.cartesian: the path comes 1e+49 m from the base"),
+    ('center = ["x", 0.0, 0.0]', "reference.cartesian.center[0]: must be a finite number, got 'x'"),
+    ("normal = [0.0, 0.0, 0.0]", "reference.cartesian.normal: must not be zero"),
+    ("normal = [0.0, nan, 1.0]", "reference.cartesian.normal[1]: must be a finite number"),
+    ('plane = "xy"', "reference.cartesian.plane: unknown field"),
+    ('shape = "spiral"', "reference.cartesian.shape: unknown value 'spiral'"),
+    ("shape = 3", "reference.cartesian.shape: unknown value 3"),
+    ("period = 1e-300", "reference.cartesian.period: 1e-300 s is shorter than one sample (0.001 s)"),
+    ("period = 1.0005", "reference.cartesian.period: L_Ref = 1.0005 s is not a whole number of samples"),
+    ("period = 1e6", "reference.cartesian.period: L_Ref = 1e+06 s gives the RC a delay of 1e+09 samples"),
+    ("posture = [0.0, nan, 0.0, 1.5, 0.0, 0.9, 0.0]", "reference.cartesian.posture[1]: must be a finite number"),
+    (f"posture = [{', '.join(['0.0'] * 100_000)}]", "reference.cartesian.posture: needs 7 joint angles, got 100000"),
+    ("posture = [0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 1e40]", "posture: joint 7: 1e+40 is beyond 10000 rad or m"),
+    ("posture = [0.0, 0.75, 0.0, 1.5, 0.0, 0.9, 3.5]", "posture: joint 7: 3.5 rad is outside its limits"),
+])
+def test_hostile_cartesian_references_are_one_line_before_the_inverse_kinematics(line, message, tmp_path, monkeypatch):
+    """[reference.cartesian] values a user can type: one line naming the field, before the
+    inverse kinematics runs (each replaces the line of the good file with the same key, or is
+    added)."""
+    import wamrc.experiments.cartesian
+
+    def never(*args, **kwargs):
+        raise AssertionError("the inverse kinematics ran")
+
+    monkeypatch.setattr(wamrc.experiments.cartesian, "joint_reference", never)
+    key = line.split(" =")[0]
+    lines = [text for text in CARTESIAN.splitlines() if not text.startswith(f"{key} =")]
+    lines.insert(lines.index("[reference.cartesian]") + 1, line)
+    path = write(tmp_path, "hostile.toml", "\n".join(lines) + "\n")
+    with deadline(60), pytest.raises(ExperimentError) as error:
+        resolve(load_experiment(path))
+    assert message in str(error.value) and "\n" not in str(error.value), str(error.value)
+
+
+def test_run_refuses_a_hostile_cartesian_reference_with_exit_2_and_writes_nothing(tmp_path):
+    path = write(tmp_path, "hostile.toml", CARTESIAN.replace("radius = 0.1", "radius = nan"))
+    status, _, stderr = run_command("run", path, "--out", tmp_path / "out")
+    assert status == 2 and stderr.count("\n") == 1, stderr
+    assert stderr.startswith("python -m wamrc run: error: ") and "reference.cartesian.radius: must be a finite" in stderr
+    assert tree(tmp_path) == {"hostile.toml"}

@@ -449,8 +449,8 @@ def _cartesian_reference(spec: ExperimentSpec, robot: Robot) -> SampledPeriodicR
     """The joint reference of the Cartesian path: damped least-squares IK through the robot's
     generated kinematics (wamrc.experiments.cartesian), from the file's posture. Every check
     that needs no inverse kinematics comes first: the posture's length, size and limits, the
-    path within the arm's reach (cartesian.reach), the period against the clock and the RC's
-    memory (`_check_design_period`)."""
+    path within the arm's reach (cartesian.reach), the period at least a sample, against the
+    clock and the RC's memory (`_check_design_period`)."""
     from wamrc.experiments.cartesian import SAMPLES, InverseKinematicsError, joint_reference, reach
 
     cartesian = spec.reference.cartesian
@@ -471,6 +471,9 @@ def _cartesian_reference(spec: ExperimentSpec, robot: Robot) -> SampledPeriodicR
         raise spec.error("reference.cartesian", f"the path comes {farthest:.4g} m from the base, beyond the "
                                                 f"{bound:.4g} m the tool of {robot.name} can reach (the sum of its links' "
                                                 "offsets and the tool's)")
+    if not path.period >= spec.sample_time:
+        raise spec.error("reference.cartesian.period", f"{path.period:g} s is shorter than one sample "
+                                                       f"({spec.sample_time:g} s)")
     _check_design_period(spec, path.period, "reference.cartesian.period")
     try:
         return joint_reference(path, load_dynamics(robot), posture)
