@@ -73,7 +73,7 @@ def test_usage():
     words = " ".join(result.stdout.split())
     assert words.startswith("usage: python -m gen [-h] [--out DIR] [--check] [--runtime-parameters] [--drives] "
                             "[--derivation {recursive,trace}] [--precision {double,float}] [--strict] [--tip LINK] "
-                            "[--base LINK] [--lock JOINT=VALUE] [--remove LINK] [--convention {standard,modified}] "
+                            "[--base LINK] [--lock JOINT=VALUE] [--remove LINK] [--tool LINK] [--convention {standard,modified}] "
                             "[--name NAME] [--exact-right-angles] [--coulomb-width W] [--explain] NAME|FILE")
     assert "exit status: 0 written or up to date; 1 --check found differences; 2 bad robot file" in words
 

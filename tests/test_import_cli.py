@@ -202,9 +202,9 @@ def test_a_source_larger_than_the_cap_is_refused(tmp_path, monkeypatch, capsys):
 
 def test_options_round_trip_through_the_written_command():
     options = ImportOptions(tip="fore", locks=(("elbow", 0.5),), convention="standard", name="arm",
-                            exact_right_angles=True, coulomb_width=0.02)
-    assert options.arguments() == ["--tip", "fore", "--lock", "elbow=0.5", "--convention", "standard", "--name", "arm",
-                                   "--exact-right-angles", "--coulomb-width", "0.02"]
+                            exact_right_angles=True, coulomb_width=0.02, tool="tcp")
+    assert options.arguments() == ["--tip", "fore", "--lock", "elbow=0.5", "--tool", "tcp", "--convention", "standard",
+                                   "--name", "arm", "--exact-right-angles", "--coulomb-width", "0.02"]
 
 
 def test_a_moving_joint_the_chain_carries_must_be_locked(capsys):

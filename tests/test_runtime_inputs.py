@@ -359,7 +359,7 @@ def test_shipped_names_are_listed_and_run_lists_only_experiments():
     status, _, stderr = run_command("run", "sweep_wam_b")
     assert status == 2 and "is a shipped sweep file, not an experiment: run it with python -m wamrc sweep" in stderr
     status, _, stderr = run_command("run", "thesis_C")
-    shipped = ", ".join(sorted(p.stem for p in EXPERIMENTS_DIR.glob("thesis_*.toml")))
+    shipped = ", ".join(sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.toml") if not p.stem.startswith("sweep_")))
     assert status == 2 and f"No such file or directory (give an experiment file, or a shipped one: {shipped})" in stderr
     status, _, stderr = run_command("collect", "--robot", "wam8", "--excitation", "x.toml", "--out", "never.csv")
     assert status == 2 and "No such file or directory (give a robot file, or a shipped robot: panda" in stderr
