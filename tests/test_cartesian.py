@@ -133,3 +133,27 @@ def test_the_command_writes_the_tool_metrics_and_figure(tmp_path):
     cartesian = json.loads((folder / "metrics.json").read_text())["cartesian"]
     assert set(cartesian) == {"tool_error_max_m", "tool_error_steady_max_m", "tool_error_steady_rms_m"}
     assert 0.0 < cartesian["tool_error_steady_rms_m"] <= cartesian["tool_error_steady_max_m"] <= 2e-3
+
+
+def test_the_reach_bounds_every_link_and_the_tool():
+    """reach: the sum of each link's sqrt(a^2 + d^2) (a prismatic joint's d plus its largest
+    |limit|; no limits: no bound) and the tool's |xyz|; the WAM's tool at random q is within it."""
+    import dataclasses
+
+    from gen.robot import Tool
+    from wamrc.experiments.cartesian import reach
+
+    planar = load("planar2")
+    lengths = sum(math.hypot(link.a, link.d) for link in planar.links)
+    assert reach(planar) == pytest.approx(lengths, rel=1e-15)
+    tooled = dataclasses.replace(planar, tool=Tool(xyz=(0.0, 0.3, 0.4)))
+    assert reach(tooled) == pytest.approx(lengths + 0.5, rel=1e-15)
+    slider = dataclasses.replace(planar.links[1], joint="prismatic", limits=(-0.7, 0.2))
+    sliding = dataclasses.replace(planar, links=(planar.links[0], slider))
+    first = math.hypot(planar.links[0].a, planar.links[0].d)
+    assert reach(sliding) == pytest.approx(first + math.hypot(slider.a, abs(slider.d) + 0.7), rel=1e-15)
+    unlimited = dataclasses.replace(sliding, links=(planar.links[0], dataclasses.replace(slider, limits=None)))
+    assert reach(unlimited) == math.inf
+    robot, dynamics = load("wam7"), load_dynamics(load("wam7"))
+    q = np.random.default_rng(5).uniform(-3.0, 3.0, (200, 7))
+    assert np.linalg.norm(dynamics.tool_pose(q)[:, :3, 3], axis=-1).max() <= reach(robot)
