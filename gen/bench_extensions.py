@@ -274,7 +274,8 @@ def run_python_table(args: argparse.Namespace) -> list[dict]:
                 seconds = {side: min(timeit.repeat(statement, number=args.python_calls, repeat=args.python_repeats,
                                                    globals=namespace)) / args.python_calls
                            for side, statement in (("ours", ours), ("pinocchio", theirs))}
-                batched = re.sub(r"\((.*)\)", lambda call: f"({call.group(1).upper()})", ours)  # (Q, QD, X)
+                batched = re.sub(r"\((.*)\)", lambda call: f"({call.group(1).upper()}, threads={args.threads})",
+                                 ours)  # (Q, QD, X, threads=N)
                 wall = min(timeit.repeat(batched, number=1, repeat=args.python_repeats, globals=namespace))
                 cpu = min(timeit.repeat(batched, number=1, repeat=args.python_repeats, globals=namespace,
                                         timer=time.process_time))
@@ -294,7 +295,7 @@ def run_python_table(args: argparse.Namespace) -> list[dict]:
               f"{row['mstates']:17.2f} {row['mstates_cpu']:10.2f}{verdict}")
     print(f"\nsingle calls: best of {args.python_repeats} runs of {args.python_calls} calls (ours: a new array or "
           f"tuple returned, arguments checked; Pinocchio: its binding on the same model, {PYTHON_CALLS['tool_jacobian'][1]!r} "
-          f"for the Jacobian); batched: one call on {args.python_states} random states, one thread, best of "
+          f"for the Jacobian); batched: one call on {args.python_states} random states, {args.threads} thread(s), best of "
           f"{args.python_repeats}, states per wall second (the target's) and per CPU second of this process; "
           f"load average {os.getloadavg()[0]:.1f}")
     return rows
@@ -380,6 +381,7 @@ def parser() -> argparse.ArgumentParser:
     result.add_argument("--python-calls", type=int, default=20_000, help="single calls per run (default %(default)s)")
     result.add_argument("--python-repeats", type=int, default=5, help="from-Python runs, best taken (default %(default)s)")
     result.add_argument("--python-states", type=int, default=20_000, help="states of a batched call (default %(default)s)")
+    result.add_argument("--threads", type=int, default=1, help="threads of a batched call (default %(default)s)")
     result.add_argument("--scale-ndof", type=int, default=24, help="DOF of the random chain (default %(default)s)")
     result.add_argument("--scale-seed", type=int, default=24, help="seed of the random chain (default %(default)s)")
     return result
