@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 import math
 import tempfile
 import tomllib
@@ -37,7 +38,8 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from gen.__main__ import main
-from gen.emit import file_names
+from gen.emit import DEFAULT_QUANTITIES, MANIFEST, file_names
+from gen.model import FORWARD_DYNAMICS
 from gen.robot import ROBOTS_DIR, load, principal_moments
 
 DEFAULT_CASES = 800
@@ -151,7 +153,11 @@ def check_generate(content: bytes) -> None:
         robot = load(path)
         folder = out / robot.name
         assert sorted(p.name for p in out.iterdir()) == [robot.name]
-        assert sorted(p.name for p in folder.iterdir()) == sorted(file_names(robot.name))
+        generated = json.loads((folder / MANIFEST).read_text())["functions"]
+        omitted = [quantity for quantity in DEFAULT_QUANTITIES if quantity not in generated]
+        assert set(omitted) <= set(FORWARD_DYNAMICS) and (not omitted or errors), (omitted, errors)  # a singular M
+        quantities = [quantity for quantity in DEFAULT_QUANTITIES if quantity in generated]
+        assert sorted(p.name for p in folder.iterdir()) == sorted(file_names(robot.name, quantities))
         assert_equals_pinocchio(robot, folder)
 
 

@@ -77,7 +77,7 @@ def test_recursive_equals_trace(robot_and_trace, runtime_parameters):
 @pytest.mark.parametrize("runtime_parameters", [False, True], ids=["numeric", "params"])
 def test_function_interface(runtime_parameters):
     robot = load("wam7")
-    model = build_model(robot, runtime_parameters)
+    model = build_model(robot, runtime_parameters, extensions=False)  # the new functions: test_forward_dynamics.py
     n, prefix = robot.ndof, "wam7_params" if runtime_parameters else "wam7"
     expected_inputs = {"mass_matrix": ["q"], "coriolis": ["q", "qd"], "gravity": ["q"],
                        "inverse_dynamics": ["q", "qd", "qdd"], "coriolis_matrix": ["q", "qd"],
