@@ -7,7 +7,7 @@ FILE is a robot file (TOML), or a URDF (.urdf, .xacro) or MJCF (.xml) file, whic
 first (gen.importer) exactly as `python -m gen convert FILE [-o ROBOT.toml] [IMPORT OPTIONS]` does:
 that command writes the robot file (default NAME.toml) and prints its DH table; generating from
 the written file gives the same bits as generating from the source. IMPORT OPTIONS: --tip LINK,
---base LINK, --lock JOINT=VALUE, --remove LINK, --convention, --name, --exact-right-angles,
+--base LINK, --lock JOINT=VALUE, --remove LINK, --tool LINK, --convention, --name, --exact-right-angles,
 --coulomb-width, --explain.
 
 Physically odd but valid robot data print one `warning: FILE: FIELD: REASON` line each on
@@ -32,7 +32,7 @@ from pathlib import Path
 from gen.emit import MANIFEST, PRECISIONS, check, emit, file_names, folder_name
 from gen.emit.c_code import describe_operations
 from gen.importer import DEFAULT_COULOMB_WIDTH, Conversion, ImportOptions, convert, is_source
-from gen.model import DERIVATIONS, QUANTITIES, TERMS, SymbolicModel, build_model
+from gen.model import DERIVATIONS, EXTENSIONS, QUANTITIES, TERMS, SymbolicModel, build_model
 from gen.robot import CONVENTIONS, Robot, RobotFileError, load
 
 GENERATED_DIR = Path("generated")
@@ -45,7 +45,9 @@ def parser() -> argparse.ArgumentParser:
         description="Generate C99 and CasADi code for the dynamics tau = M(q) qdd + V(q, qd) + G(q) of a robot "
                     "described by a DH robot file: DIR/NAME/NAME_dynamics.{h,c}, the controller NAME_controller.{h,c}, one "
                     "NAME_QUANTITY.casadi per quantity (mass_matrix, coriolis, gravity, inverse_dynamics, coriolis_matrix, "
-                    "regressor, base_regressor; friction with --drives) and manifest.json.",
+                    "regressor, base_regressor; friction with --drives; forward_dynamics, mass_matrix_inverse, "
+                    "inverse_dynamics_derivatives, forward_dynamics_derivatives, link_poses, tool_pose, tool_jacobian, "
+                    "tool_jacobian_local, tool_jacobian_dot_qd) and manifest.json.",
         epilog="exit status: 0 written or up to date; 1 --check found differences; "
                "2 bad robot file, bad arguments or output folder not writable",
     )
@@ -116,6 +118,9 @@ def add_import_options(result: argparse.ArgumentParser) -> None:
                        help="fix a joint off the chain at VALUE (rad or m); a joint that mimics it follows (repeatable)")
     group.add_argument("--remove", metavar="LINK", action="append", default=[],
                        help="leave out LINK and everything below it (repeatable)")
+    group.add_argument("--tool", metavar="LINK",
+                       help="the tool frame [tool]: a link (MJCF: a body or a site) fixed to the tip through fixed "
+                            "joints, possibly below a removed link")
     group.add_argument("--convention", choices=CONVENTIONS, default="modified",
                        help="the DH convention of the robot file (default: modified, frames on the joint axes)")
     group.add_argument("--name", help="the robot's name (default: the source's robot name, as a C identifier)")
@@ -131,7 +136,7 @@ def import_options(args: argparse.Namespace) -> ImportOptions:
     """The ImportOptions of the parsed import arguments (--tip, --base, --lock, ...)."""
     return ImportOptions(tip=args.tip, base=args.base, locks=tuple(args.lock), removed=tuple(args.remove),
                          convention=args.convention, name=args.name, exact_right_angles=args.exact_right_angles,
-                         coulomb_width=args.coulomb_width)
+                         coulomb_width=args.coulomb_width, tool=args.tool)
 
 
 def convert_parser() -> argparse.ArgumentParser:
@@ -203,7 +208,7 @@ def _robot(args: argparse.Namespace) -> Robot:
                 print(line)
         return conversion.robot
     given = [option for option, value in (("--tip", args.tip), ("--base", args.base), ("--lock", args.lock),
-                                          ("--remove", args.remove), ("--name", args.name),
+                                          ("--remove", args.remove), ("--tool", args.tool), ("--name", args.name),
                                           ("--exact-right-angles", args.exact_right_angles), ("--explain", args.explain),
                                           ("--convention", args.convention != "modified"),
                                           ("--coulomb-width", args.coulomb_width != DEFAULT_COULOMB_WIDTH)) if value]
@@ -276,7 +281,7 @@ def summary(folder: Path, name: str) -> list[str]:
     for quantity in operations:
         contents[f"{name}_{quantity}.casadi"] = describe_operations(operations[quantity])
     width = max(map(len, contents))
-    quantities = [quantity for quantity in (*QUANTITIES, *TERMS) if quantity in operations]
+    quantities = [quantity for quantity in (*QUANTITIES, *TERMS, *EXTENSIONS) if quantity in operations]
     return [f"{file_name:<{width}} {(folder / file_name).stat().st_size:>7} bytes  {contents[file_name]}"
             for file_name in file_names(name, quantities, manifest["sources"])]
 

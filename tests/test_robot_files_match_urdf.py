@@ -14,6 +14,9 @@ import re
 import shlex
 import xml.etree.ElementTree as ElementTree
 
+import numpy as np
+import pinocchio as pin
+import pinocchio_reference as ref
 import pytest
 from import_reference import ROBOTS_SHARE
 
@@ -21,6 +24,7 @@ from gen.__main__ import main
 from gen.robot import ROBOTS_DIR, load
 from gen.urdf_models import PANDA_URDF
 
+EXACT = 1e-12  # the same transform to floating-point round-off
 HEADER = re.compile(r"# (\w+): converted by `python -m gen convert (\S+)( [^`]*)?`\.")
 
 
@@ -43,3 +47,19 @@ def test_panda_link_masses_are_the_urdf_arm_links_alone():
               for link in root.iter("link") if link.find("inertial/mass") is not None}
     assert [link.mass for link in load("panda").links] == [masses[f"panda_link{i}"] for i in range(1, 8)]
     assert masses["panda_link8"] == 0.0 and masses["panda_hand"] > 0.0
+
+
+def test_panda_tool_is_the_urdf_hand_tcp():
+    """panda.toml's [tool] (convert's --tool panda_hand_tcp) is frame panda_hand_tcp of the full
+    URDF (hand and fingers included, parsed by Pinocchio): at random q its pose is DH frame 7
+    times the tool transform."""
+    robot = load("panda")
+    model = pin.buildModelFromUrdf(str(PANDA_URDF))
+    data = model.createData()
+    tcp = model.getFrameId("panda_hand_tcp")
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        q = np.concatenate([rng.uniform(model.lowerPositionLimit[:7], model.upperPositionLimit[:7]), [0.02, 0.02]])
+        pin.framesForwardKinematics(model, data, q)
+        expected = ref.dh_frames(robot, q[:7])[-1] @ ref.tool_in_last_frame(robot)
+        np.testing.assert_allclose(data.oMf[tcp].homogeneous, expected, rtol=0, atol=EXACT)

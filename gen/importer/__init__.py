@@ -51,6 +51,7 @@ class ImportOptions:
     name: str | None = None
     exact_right_angles: bool = False
     coulomb_width: float = DEFAULT_COULOMB_WIDTH
+    tool: str | None = None
 
     def arguments(self) -> list[str]:
         """The options as command-line arguments (canonical order; defaults left out)."""
@@ -61,6 +62,7 @@ class ImportOptions:
             result += ["--lock", f"{joint}={value!r}"]
         for link in self.removed:
             result += ["--remove", link]
+        result += ["--tool", self.tool] if self.tool else []
         result += ["--convention", self.convention] if self.convention != "modified" else []
         result += ["--name", self.name] if self.name else []
         result += ["--exact-right-angles"] if self.exact_right_angles else []
@@ -133,7 +135,7 @@ def convert(path: str | Path, options: ImportOptions = ImportOptions(), strict: 
 
 
 def _convert(tree: Tree, options: ImportOptions) -> Conversion:
-    chain = select_chain(tree, options.base, options.tip, dict(options.locks), options.removed)
+    chain = select_chain(tree, options.base, options.tip, dict(options.locks), options.removed, options.tool)
     table = dh_table(chain, options.convention)
     name = robot_name(tree, options)
     command = " ".join(["python -m gen convert", _quoted(tree.source.name), *map(_quoted, options.arguments())])

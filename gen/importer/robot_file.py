@@ -7,7 +7,9 @@ differences below round-off (ROUNDOFF relative to the robot's size, its heaviest
 computed double or within 1e-16 of the scale it was computed at (0.10915 rather than
 0.10915000000000001). The file's comments name the source
 (file name and SHA-256), the command, the chain, what was merged, locked and removed, and the
-table with each row's joint and zero offset.
+table with each row's joint and zero offset, and the tool (--tool) the [tool] table places: the
+named frame in the last DH frame, its origin tidied as a length and its rotation as roll, pitch
+and yaw (T = Tr(xyz) Rz(yaw) Ry(pitch) Rx(roll)), tidied as angles.
 """
 
 from __future__ import annotations
@@ -105,6 +107,25 @@ def rows(table: DhTable) -> list[dict[str, object]]:
     return result
 
 
+def tool_fields(table: DhTable, chain: Chain) -> dict[str, list] | None:
+    """The [tool] table of the chain's tool (module docstring), or None without one."""
+    if chain.tool is None:
+        return None
+    transform = np.linalg.inv(table.rows[-1].frame) @ chain.tool.frame
+    size = size_of(table)
+    return {"xyz": [length(v, size) for v in transform[:3, 3]], "rpy": [angle(v) for v in roll_pitch_yaw(transform)]}
+
+
+def roll_pitch_yaw(transform: np.ndarray) -> tuple[float, float, float]:
+    """(roll, pitch, yaw) of the rotation R = Rz(yaw) Ry(pitch) Rx(roll) of `transform`; at
+    pitch = +-pi/2 (roll and yaw turn about the same axis) roll = 0."""
+    r = transform[:3, :3]
+    pitch = math.atan2(-r[2, 0], math.hypot(r[0, 0], r[1, 0]))
+    if math.hypot(r[0, 0], r[1, 0]) <= ROUNDOFF:
+        return 0.0, pitch, math.atan2(-r[0, 1], r[1, 1])
+    return math.atan2(r[2, 1], r[2, 2]), pitch, math.atan2(r[1, 0], r[0, 0])
+
+
 def gravity(table: DhTable) -> list[float]:
     """The DH table's gravity vector for the robot file, with round-off-sized components set to 0."""
     magnitude = float(np.linalg.norm(table.gravity))
@@ -150,11 +171,16 @@ def robot_file_text(name: str, table: DhTable, chain: Chain, command: str, coulo
     merged = [f"link {i}: {' + '.join(row.joint.body.links) or '(no inertial)'}" for i, row in
               enumerate(table.rows, start=1)]
     locked = ", ".join(f"{joint} = {value:g}" for joint, value in chain.locked.items()) or "none"
+    tool = tool_fields(table, chain)
+    tool_line = [] if chain.tool is None else [
+        f"# Tool: {chain.tool.name}, fixed to {chain.tip} through {', '.join(chain.tool.joints) or 'no joint'};",
+        f"# [tool] is its frame in DH frame {len(table.rows)}, T = Tr(xyz) Rz(yaw) Ry(pitch) Rx(roll)."]
     lines = [
         f"# {name}: converted by `{command}`.",
         f"# Source: {tree.source.name} ({tree.format}, sha256 {tree.sha256}).",
         f"# Chain: {chain.base} -> {chain.tip}, {len(table.rows)} joints; locked: {locked}"
         + (f"; removed: {', '.join(chain.removed)}" if chain.removed else "") + ".",
+        *tool_line,
         "# Mass, COM and tensor of link i: the source links it moves rigidly, merged (fixed and locked",
         "# joints), moved exactly into DH frame i (source frame i and DH frame i differ by a constant",
         "# rigid transform). Links merged per row:",
@@ -171,4 +197,6 @@ def robot_file_text(name: str, table: DhTable, chain: Chain, command: str, coulo
         joint = row.joint.joint
         lines += ["", f"[[link]]  # row {i}: {joint.kind} joint {joint.name} moves {joint.child}"]
         lines += [f"{key} = {_toml(value)}" for key, value in values.items()]
+    if tool is not None:
+        lines += ["", f"[tool]  # {chain.tool.name}"] + [f"{key} = {_toml(value)}" for key, value in tool.items()]
     return "\n".join(lines) + "\n"

@@ -1,11 +1,12 @@
 """`python -m wamrc run EXPERIMENT.toml [--out DIR] [--allow-unbounded] [--require-as-built]`: one
 experiment file (wamrc.experiments.schema) through the runner (wamrc.experiments.runner). Writes
 OUT/NAME/metrics.json (the experiment as resolved, run info, the per-joint metrics, the summary
-metrics, the certificates of its gains in its loop as built and the verdict), metrics.csv, the
-position / error / nu / torque figures and, with `log = true`, signals.csv. OUT/NAME is replaced
-atomically (gen.emit.folder.replace_folder: staged beside it, then swapped in), and NAME is a
-single folder name (schema.NAME_PATTERN), so nothing is written outside OUT. A shipped file can
-be named without its path: `python -m wamrc run thesis_B_rc`.
+metrics, the certificates of its gains in its loop as built and the verdict; for a Cartesian
+reference the tool's distance from its path), metrics.csv, the position / error / nu / torque
+figures (and tool_path.png for a Cartesian reference) and, with `log = true`, signals.csv.
+OUT/NAME is replaced atomically (gen.emit.folder.replace_folder: staged beside it, then swapped
+in), and NAME is a single folder name (schema.NAME_PATTERN), so nothing is written outside OUT.
+A shipped file can be named without its path: `python -m wamrc run thesis_B_rc`.
 
 Before the rollout the gains are checked in the experiment's own loop as built
 (wamrc.experiments.verdict.certificates): a loop that is not certified is a warning line, or
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from wamrc.cli import check_output_folder, input_error, rollout_progress, warn
@@ -52,6 +54,20 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="refuse gains that are not certified in the experiment's own loop as built (exit 2)")
 
 
+def cartesian_results(spec, rollout) -> tuple[dict[str, float], Callable[[Path], object]]:
+    """For a Cartesian reference: the tool's distance from its path (metrics.json "cartesian")
+    and the writer of tool_path.png into a folder, the tool placed by the generated kinematics."""
+    from gen.robot import load
+    from wamrc.control.linearization import load_dynamics
+    from wamrc.experiments.cartesian import plot_tool_path, tool_tracking
+
+    dynamics = load_dynamics(load(spec.robot))
+    path, stretch = spec.reference.cartesian.path, 1.0 + spec.imperfections.period_mismatch
+    tracking = tool_tracking(path, dynamics, rollout.time, rollout.q, rollout.steady_from, stretch)
+    return tracking, lambda folder: plot_tool_path(path, dynamics, rollout.time, rollout.q, rollout.steady_from,
+                                                   folder / "tool_path.png", spec.name, stretch)
+
+
 def main(args: argparse.Namespace) -> int:
     """Run `python -m wamrc run` with the parsed `args`; returns the exit code."""
     check_output_folder(COMMAND, args.out)
@@ -81,10 +97,13 @@ def main(args: argparse.Namespace) -> int:
         print(f"python -m wamrc {COMMAND}: unbounded: {spec.name}: {error}; nothing written (exit {EXIT_UNBOUNDED})",
               file=sys.stderr)
         return EXIT_UNBOUNDED
+    extra = {"resolved": resolved_document(resolved, rollout), "certificates": [loop.describe() for loop in loops]}
+    figures, lines = None, ()
+    if spec.reference.cartesian is not None:
+        extra["cartesian"], figures = cartesian_results(spec, rollout)
+        lines = ("tool: " + ", ".join(f"{key} = {1e3 * value:.4g} mm" for key, value in extra["cartesian"].items()),)
     return report(COMMAND, rollout, args.out / spec.name, title=spec.name, controller=controller_label(resolved),
-                  log=spec.log, allow_unbounded=args.allow_unbounded,
-                  extra={"resolved": resolved_document(resolved, rollout),
-                         "certificates": [loop.describe() for loop in loops]})
+                  log=spec.log, allow_unbounded=args.allow_unbounded, extra=extra, figures=figures, lines=lines)
 
 
 def controller_label(resolved: Resolved) -> str:
