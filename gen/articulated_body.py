@@ -20,6 +20,7 @@ zeros, but after the first projection IA is dense.
 
 from __future__ import annotations
 
+import argparse
 import sys
 from typing import Sequence
 
@@ -112,7 +113,9 @@ def main(argv: list[str] | None = None) -> int:
     from gen.opcount import count_operations
     from gen.robot import ROBOTS_DIR, load
 
-    names = argv if argv else sorted(path.stem for path in ROBOTS_DIR.glob("*.toml"))
+    parser = argparse.ArgumentParser(prog="python -m gen.articulated_body", description=main.__doc__)
+    parser.add_argument("robots", nargs="*", metavar="ROBOT", help="shipped robots (default: all)")
+    names = parser.parse_args(argv).robots or sorted(path.stem for path in ROBOTS_DIR.glob("*.toml"))
     print(f"{'robot':8} {'LTDL of M: mul/add/div':>24} {'ABA: mul/add/div':>20}")
     for name in names:
         robot = load(name)

@@ -232,6 +232,8 @@ def run_c_table(args: argparse.Namespace) -> list[dict]:
 
 
 def print_c_table(rows: list[dict], args: argparse.Namespace) -> None:
+    """The C table: per function our and Pinocchio's ns and callgrind instructions per call, their
+    ratios and the target's verdict (the larger of the two ratios)."""
     nan = float("nan")
     print(f"\n{'robot':6} {'function':29} {'ours ns':>8} {'Pin. ns':>8} {'ratio':>6} {'ours instr':>10} "
           f"{'Pin. instr':>10} {'ratio':>6}  Pinocchio")
