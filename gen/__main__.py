@@ -59,7 +59,7 @@ def parser() -> argparse.ArgumentParser:
     )
     result.add_argument(
         "--derivation", choices=DERIVATIONS, default="recursive",
-        help="recursive (default): the regrouped recursive algorithms; trace: M, V, G, tau straight from "
+        help="recursive (default): the regrouped recursive algorithms; trace: M, V, G, V + G, tau straight from "
              "the thesis' U_ij trace formulas (eqs. 17-22) after CSE (output NAME_trace)",
     )
     result.add_argument(

@@ -1,16 +1,21 @@
 """`python -m gen.bench`: the generated C against Pinocchio's C++, the compiled Python API
 against Pinocchio's Python binding (gen.bench_python), and the generator's speed.
 
-Run time: for each robot, the generated NAME_dynamics.c (gen.emit) and Pinocchio's rnea, crba,
-nonLinearEffects (on a copy of the model with zero gravity, which is V = C(q, qd) qd) and
-computeGeneralizedGravity (gen/bench_pinocchio.cpp) are linked into one C harness
-(gen/bench_harness.c) and called through the same function-pointer loop over pre-generated
-random states: wall ns/call (best of a few runs of >= 1e6 calls) and, under
-`valgrind --tool=callgrind`, instructions per call of the measured loop. Everything is built
-with -O3 -march=x86-64-v3 (valgrind cannot run AVX-512) in a temporary folder, except
-Pinocchio's object file: it takes minutes to compile and is cached in bench/ of the per-user
-cache (gen.cache; or --build-dir) under a hash of its source, flags and compiler.
-Before timing, the harness checks that both sides compute the same numbers.
+Run time: for each robot (--robots, and the random chains of --random-ndof), the generated C
+(gen.emit), Pinocchio's library — rnea, crba, nonLinearEffects (bias; on a copy of the model
+with zero gravity it is V = C(q, qd) qd), computeGeneralizedGravity, computeCoriolisMatrix,
+computeJointTorqueRegressor (gen/bench_pinocchio.cpp) — and Pinocchio's generated code of the
+same algorithms (the peer, gen.bench_peer) are linked into one C harness (gen/bench_harness.c)
+and called through the same function-pointer loop over pre-generated random states: wall and
+CPU ns/call (best of a few runs of >= 1e6 calls) and, under `valgrind --tool=callgrind`,
+instructions per call of the measured loop. Everything is built with -O3 -march=x86-64-v3
+(valgrind cannot run AVX-512) in a temporary folder, except Pinocchio's object file and the
+peer's generator: they take minutes to compile and are cached in bench/ of the per-user cache
+(gen.cache; or --build-dir) under a hash of their source, flags, compiler and versions.
+Before timing, the harness checks that every side computes Pinocchio's numbers.
+
+Large chains: M and tau of random 48-DOF chains (--large-ndof) against Pinocchio's library, in
+CPU time (the straight-line code's cost outside the instruction count: instruction-cache misses).
 
 Generation time: `python -m gen wam7` in a fresh interpreter (cold), and synthetic N-DOF chains
 (gen.bench_models.synthetic_robot_file) for N = 3..12, all written to a temporary folder.
@@ -26,12 +31,10 @@ Timings are reported, never asserted (the tests check op counts and correctness 
 from __future__ import annotations
 
 import argparse
-import hashlib
+import dataclasses
 import json
-import os
 import re
 import struct
-import subprocess
 import sys
 import tempfile
 import time
@@ -41,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gen.bench_build import OPTIMISATION, cached_build, pinocchio_flags, pinocchio_prefix, run as _run
 from gen.bench_python import run_python_table, shipped_robots
 from gen.cache import CacheError, cache_dir
 from gen.drives import drive_kinds
@@ -54,55 +58,20 @@ from gen.robot import Robot, load
 HERE = Path(__file__).resolve().parent
 HARNESS_C = HERE / "bench_harness.c"
 PINOCCHIO_CPP = HERE / "bench_pinocchio.cpp"
-QUANTITIES = ("inverse_dynamics", "mass_matrix", "coriolis", "gravity", "coriolis_matrix", "regressor",
+QUANTITIES = ("inverse_dynamics", "mass_matrix", "coriolis", "gravity", "bias", "coriolis_matrix", "regressor",
               "base_regressor")  # bench_harness.c's order
-OPTIMISATION = ["-O3", "-march=x86-64-v3", "-DNDEBUG"]
-PINOCCHIO_DEFINES = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
-                     "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12"]
+THESIS_QUANTITIES = QUANTITIES[:5]  # the trace derivation's
 TARGET_RATIO = 0.5
 TARGET_RATIOS = {"coriolis_matrix": 0.25, "regressor": 0.3}  # of time and of instructions
 AGREEMENT = 1e-10  # max relative difference of ours to Pinocchio before timing
 GENERATION_TARGETS = {"wam7": 10.0, 12: 60.0}
 
 
-def _prefix() -> Path:
-    """Pinocchio's install prefix, imported only when Pinocchio's side is built (--skip-pinocchio
-    needs no Pinocchio)."""
-    from gen.bench_models import PREFIX
-
-    return PREFIX
-
-
-def _run(command: list[str], **kwargs) -> subprocess.CompletedProcess:
-    result = subprocess.run(command, capture_output=True, text=True, **kwargs)
-    if result.returncode != 0:
-        raise RuntimeError(f"{' '.join(map(str, command))} failed ({result.returncode}):\n{result.stderr[-3000:]}")
-    return result
-
-
 def pinocchio_object(build_dir: Path) -> Path:
     """Pinocchio's side compiled once; cached by a hash of source, flags, compiler, version."""
     import pinocchio
 
-    prefix = _prefix()
-    flags = ["-std=c++17", *OPTIMISATION, *PINOCCHIO_DEFINES, "-Wno-deprecated-declarations",
-             f"-I{prefix / 'include'}", f"-I{prefix / 'include' / 'eigen3'}"]
-    compiler = _run(["c++", "--version"]).stdout
-    key = hashlib.sha256("\0".join([PINOCCHIO_CPP.read_text(), *flags, compiler, pinocchio.__version__]).encode())
-    target = build_dir / f"pinocchio-{key.hexdigest()[:16]}.o"
-    if not target.exists():
-        print(f"compiling Pinocchio's side (cached afterwards as {target.name}; takes minutes)...", flush=True)
-        started = time.perf_counter()
-        handle, partial = tempfile.mkstemp(prefix=f".{target.name}.", dir=build_dir)  # renamed into place
-        os.close(handle)
-        try:
-            _run(["c++", *flags, "-c", str(PINOCCHIO_CPP), "-o", partial])
-            os.replace(partial, target)
-        finally:
-            if os.path.exists(partial):
-                os.remove(partial)
-        print(f"  done in {time.perf_counter() - started:.0f} s", flush=True)
-    return target
+    return cached_build("pinocchio", PINOCCHIO_CPP, pinocchio_flags(OPTIMISATION), build_dir, [pinocchio.__version__])
 
 
 @dataclass(frozen=True)
@@ -116,6 +85,7 @@ class Harness:
     states: Path
     model_source: str
     parameters: Path
+    peer: bool = False  # Pinocchio's generated code linked in (side "peer", gen.bench_peer)
 
 
 def write_states(path: Path, ndof: int, count: int, seed: int) -> None:
@@ -124,25 +94,28 @@ def write_states(path: Path, ndof: int, count: int, seed: int) -> None:
     path.write_bytes(struct.pack("<ii", count, ndof) + values.astype("<f8").tobytes())
 
 
-def build_harness(model: SymbolicModel, scratch: Path, pin_object: Path | None, states: int) -> Harness:
+def build_harness(model: SymbolicModel, scratch: Path, pin_object: Path | None, states: int,
+                  peer_generator: Path | None = None) -> Harness:
     """Generate the model's C with gen.emit into scratch/NAME, and link it with the harness (and
-    Pinocchio) there."""
+    Pinocchio, and with `peer_generator` Pinocchio's generated code, gen.bench_peer) there."""
     folder = scratch / model.name
     generated = folder / "generated"
     generated.mkdir(parents=True)
     write_generated(model, generated)
-    harness, _ = link_harness(model, generated, pin_object, states, OPTIMISATION)
+    harness, _ = link_harness(model, generated, pin_object, states, OPTIMISATION, peer_generator)
     return harness
 
 
 def link_harness(model: SymbolicModel, generated: Path, pin_object: Path | None, states: int,
-                 dynamics_flags: list[str]) -> tuple[Harness, dict[str, "Compilation"]]:
+                 dynamics_flags: list[str], peer_generator: Path | None = None) -> tuple[Harness, dict[str, "Compilation"]]:
     """Compile each of generated's dynamics sources (its manifest's `sources`) with
     dynamics_flags (each compilation measured) and link them with the harness (and Pinocchio,
-    with the rotor inertias as its armature for a drive model) in generated's parent folder."""
+    with the rotor inertias as its armature for a drive model, and Pinocchio's generated code of
+    the same model if `peer_generator`) in generated's parent folder."""
     robot, name = model.robot, model.name
     folder = generated.parent
     model_text, source = folder / "pinocchio_model.txt", "none"
+    peer_objects = []
     if pin_object is not None:
         from gen.bench_models import pinocchio_model
 
@@ -150,6 +123,10 @@ def link_harness(model: SymbolicModel, generated: Path, pin_object: Path | None,
         if model.drives:
             reference.armature = np.array([link.rotor_inertia or 0.0 for link in robot.links])
         reference.saveToText(str(model_text))
+        if peer_generator is not None:
+            from gen.bench_peer import peer_object
+
+            peer_objects.append(str(peer_object(peer_generator, model_text, folder)))
     states_path, parameters_path = folder / "states.bin", folder / "parameters.bin"
     write_states(states_path, robot.ndof, states, seed=sum(map(ord, robot.name)))
     base = model.base
@@ -161,16 +138,18 @@ def link_harness(model: SymbolicModel, generated: Path, pin_object: Path | None,
     commands = unit_commands(generated, dynamics_flags)
     compilations = {file: measure_compilation(command) for file, command in commands.items()}
     harness = folder / "harness.o"
-    _run(["cc", "-std=c99", *OPTIMISATION, *defines, f"-I{generated}", *([] if pin_object else ["-DWITHOUT_PINOCCHIO"]),
-          "-c", str(HARNESS_C), "-o", str(harness)])
+    defines += [] if pin_object else ["-DWITHOUT_PINOCCHIO"]
+    defines += ["-DWITH_PEER"] if peer_objects else []
+    _run(["cc", "-std=c99", *OPTIMISATION, *defines, f"-I{generated}", "-c", str(HARNESS_C), "-o", str(harness)])
     executable = folder / "bench"
-    link = ["c++", *(command[-1] for command in commands.values()), str(harness), "-o", str(executable), "-lm"]
+    link = ["c++", *(command[-1] for command in commands.values()), *peer_objects, str(harness), "-o", str(executable),
+            "-lm"]
     if pin_object is not None:
-        lib = _prefix() / "lib"
+        lib = pinocchio_prefix() / "lib"
         link[1:1] = [str(pin_object)]
         link += [f"-L{lib}", f"-Wl,-rpath,{lib}", "-lboost_serialization"]
     _run(link)
-    return Harness(robot, executable, model_text, states_path, source, parameters_path), compilations
+    return Harness(robot, executable, model_text, states_path, source, parameters_path, bool(peer_objects)), compilations
 
 
 def unit_commands(generated: Path, flags: list[str]) -> dict[str, list[str]]:
@@ -215,17 +194,32 @@ def measure_compilation(command: list[str]) -> Compilation:
 
 
 def check_agreement(harness: Harness) -> dict[str, float]:
-    """Max relative difference ours vs Pinocchio per quantity, over all the harness' states."""
+    """Max relative difference to Pinocchio's library per quantity, over all the harness' states:
+    ours (keyed by quantity) and, with the peer, Pinocchio's generated code ("peer.QUANTITY")."""
     output = _run([str(harness.executable), "check", str(harness.model_text), str(harness.states),
                    str(harness.parameters)]).stdout
     return {name: float(value) for name, value in (line.split() for line in output.splitlines())}
 
 
-def wall_time(harness: Harness, side: str, quantity: str, calls: int) -> float:
-    """Wall ns per call of one side ("ours" or "pinocchio") over `calls` calls."""
+@dataclass(frozen=True)
+class Timing:
+    """ns per call of one side and quantity: wall clock and this thread's CPU time."""
+
+    wall: float
+    cpu: float
+
+
+def call_time(harness: Harness, side: str, quantity: str, calls: int) -> Timing:
+    """ns per call of one side ("ours", "pinocchio" or "peer") over `calls` calls."""
     output = _run([str(harness.executable), "time", side, quantity, str(harness.model_text),
                    str(harness.states), str(calls)]).stdout
-    return float(output.split()[0])
+    wall, cpu = output.split()[:2]
+    return Timing(float(wall), float(cpu))
+
+
+def wall_time(harness: Harness, side: str, quantity: str, calls: int) -> float:
+    """Wall ns per call of one side over `calls` calls (`call_time`)."""
+    return call_time(harness, side, quantity, calls).wall
 
 
 def instructions_per_call(harness: Harness, side: str, quantity: str, calls: int, scratch: Path) -> float:
@@ -255,61 +249,180 @@ def generation_time(robot_argument: str, out_dir: Path) -> float:
 
 def variants(robot: Robot) -> list[tuple[SymbolicModel, tuple[str, ...]]]:
     """The models of `robot` the run-time table times and the functions it times of each: the
-    default (recursive) folder, the thesis' trace derivation (the four quantities) and, if the
+    default (recursive) folder, the thesis' trace derivation (its five quantities) and, if the
     robot file gives drive data, the drive model (M and tau, against Pinocchio with armature)."""
-    result = [(build_model(robot), QUANTITIES), (build_model(robot, derivation="trace"), QUANTITIES[:4])]
+    result = [(build_model(robot), QUANTITIES), (build_model(robot, derivation="trace"), THESIS_QUANTITIES)]
     if drive_kinds(robot):
         result.append((build_model(robot, drives=True), QUANTITIES[:2]))
     return result
 
 
+PEER_TARGET = 0.5
+"""Instructions per call, ours / Pinocchio's generated code, every function (bias: of nonLinearEffects)."""
+PEER_TARGET_ROBOTS = ("panda", "wam7")
+LIBRARY_TARGETS = {"panda": 0.2, "random24": 0.3}
+"""Instructions per call, ours / Pinocchio's library, every function of the default folder."""
+LARGE_TARGET = 0.4
+"""CPU time per call of M, ours / Pinocchio's crba, on the large random chains (`run_large_table`)."""
+
+
+def benchmark_robots(args: argparse.Namespace, scratch: Path) -> list[Robot]:
+    """--robots, then the random chains of --random-ndof (written into scratch)."""
+    return [load(name) for name in args.robots] + [random_robot(ndof, scratch) for ndof in args.random_ndof]
+
+
+def random_robot(ndof: int, scratch: Path) -> Robot:
+    """The random N-DOF chain of gen.bench_models.random_robot_file, named randomN."""
+    from gen.bench_models import random_robot_file
+
+    path = scratch / f"random{ndof}.toml"
+    path.write_text(random_robot_file(ndof))
+    return load(str(path))
+
+
+@dataclass(frozen=True)
+class Row:
+    """One function of one model in the run-time table: ns per call and instructions per call by
+    side ("ours", "pinocchio", "peer")."""
+
+    model: str
+    quantity: str
+    counts: dict[str, int]
+    timings: dict[str, Timing]
+    instructions: dict[str, float]
+    default: bool = True  # the robot's default folder, which the targets are for
+
+    def ratio(self, side: str, instructions: bool) -> float:
+        """ours / side, of instructions or of wall time (nan without that side)."""
+        values = self.instructions if instructions else {k: t.wall for k, t in self.timings.items()}
+        return values["ours"] / values[side] if values.get(side) and "ours" in values else float("nan")
+
+    def missed(self) -> list[str]:
+        """The targets this row misses (the default folders only)."""
+        found: list[str] = []
+        if not self.default:
+            return found
+        robot = self.model
+        library = LIBRARY_TARGETS.get(robot)
+        if library is not None and not self.ratio("pinocchio", True) <= library and "pinocchio" in self.instructions:
+            found.append(f"instr/Pin. > {library}")
+        if robot in PEER_TARGET_ROBOTS and "peer" in self.instructions and not self.ratio("peer", True) <= PEER_TARGET:
+            found.append(f"instr/peer > {PEER_TARGET}")
+        target = TARGET_RATIOS.get(self.quantity, TARGET_RATIO)
+        if "pinocchio" in self.timings and not max(self.ratio("pinocchio", False), self.ratio("pinocchio", True)) <= target:
+            found.append(f"/Pin. > {target}")
+        return found
+
+
+def time_sides(harness: Harness, quantity: str, sides: list[str], args: argparse.Namespace,
+               scratch: Path) -> tuple[dict[str, Timing], dict[str, float]]:
+    """Best of --repeats call times per side (wall and CPU each their best), and callgrind's
+    instructions per call (none with --skip-valgrind)."""
+    best: dict[str, Timing] = {}
+    for _ in range(args.repeats):
+        for side in sides:
+            timing = call_time(harness, side, quantity, args.calls)
+            previous = best.get(side, timing)
+            best[side] = Timing(min(previous.wall, timing.wall), min(previous.cpu, timing.cpu))
+    instructions = {} if args.skip_valgrind else {
+        side: instructions_per_call(harness, side, quantity, args.valgrind_calls, scratch) for side in sides}
+    return best, instructions
+
+
+def check_before_timing(harness: Harness, name: str) -> None:
+    """Print how far ours (and the peer) are from Pinocchio's library; refuse to time beyond AGREEMENT."""
+    agreement = check_agreement(harness)
+    print(f"{name}: Pinocchio model from {harness.model_source}; max relative difference "
+          + ", ".join(f"{q} {d:.1e}" for q, d in agreement.items()), flush=True)
+    if not all(d <= AGREEMENT for d in agreement.values()):
+        raise RuntimeError(f"{name}: a side differs from Pinocchio by more than {AGREEMENT}; not timing")
+
+
 def run_time_table(args: argparse.Namespace) -> None:
-    """Print the run-time table (ours vs Pinocchio, per robot, variant and function)."""
-    pin_object = None
+    """Print the run-time table (ours vs Pinocchio's library and its generated code, per robot,
+    variant and function)."""
+    pin_object = peer = None
     if not args.skip_pinocchio:
         build_dir = Path(args.build_dir) if args.build_dir else cache_dir("bench")
         build_dir.mkdir(parents=True, exist_ok=True)
         pin_object = pinocchio_object(build_dir)
+        if not args.skip_peer:
+            from gen.bench_peer import peer_generator
+
+            peer = peer_generator(build_dir)
     rows = []
     with tempfile.TemporaryDirectory(prefix="gen-bench-") as scratch:
-        for name in args.robots:
-            for model, quantities in variants(load(name))[:None if args.variants else 1]:
-                harness = build_harness(model, Path(scratch), pin_object, args.states)
+        for robot in benchmark_robots(args, Path(scratch)):
+            for index, (model, quantities) in enumerate(variants(robot)[:None if args.variants else 1]):
+                with_peer = peer if index == 0 else None
+                harness = build_harness(model, Path(scratch), pin_object, args.states, with_peer)
                 if pin_object is not None:
-                    agreement = check_agreement(harness)
-                    print(f"{model.name}: Pinocchio model from {harness.model_source}; max relative difference "
-                          + ", ".join(f"{q} {d:.1e}" for q, d in agreement.items()), flush=True)
-                    if not all(d <= AGREEMENT for d in agreement.values()):
-                        raise RuntimeError(f"{model.name}: ours and Pinocchio differ by more than {AGREEMENT}; not timing")
+                    check_before_timing(harness, model.name)
                 for quantity in quantities:
                     sides = ["ours"] + ([] if pin_object is None or quantity == "base_regressor" else ["pinocchio"])
-                    best = {side: float("inf") for side in sides}
-                    for _ in range(args.repeats):
-                        for side in sides:
-                            best[side] = min(best[side], wall_time(harness, side, quantity, args.calls))
-                    instructions = {} if args.skip_valgrind else {
-                        side: instructions_per_call(harness, side, quantity, args.valgrind_calls, Path(scratch))
-                        for side in sides}
-                    rows.append((model.name, quantity, count_operations(model.functions[quantity]), best, instructions))
+                    sides += ["peer"] if harness.peer and quantity != "base_regressor" else []
+                    timings, instructions = time_sides(harness, quantity, sides, args, Path(scratch))
+                    rows.append(Row(model.name, quantity, count_operations(model.functions[quantity]), timings,
+                                    instructions, index == 0))
+    print_time_table(rows, args)
+
+
+def print_time_table(rows: list["Row"], args: argparse.Namespace) -> None:
+    """The run-time table of `run_time_table`."""
     nan = float("nan")
-    width = max(len(row[0]) for row in rows) if rows else 7
+    width = max([len(row.model) for row in rows] + [7])
     print()
-    print(f"{'robot':{width}} {'function':17} {'mul/add':>11} {'ours ns':>8} {'Pin. ns':>8} {'ratio':>6} "
-          f"{'ours instr':>10} {'Pin. instr':>10} {'ratio':>6}")
-    for robot_name, quantity, counts, best, instructions in rows:
-        pin_ns, pin_instructions = best.get("pinocchio"), instructions.get("pinocchio")
-        target = TARGET_RATIOS.get(quantity, TARGET_RATIO) if robot_name in args.robots else None
-        ratio = best["ours"] / pin_ns if pin_ns else nan
-        instruction_ratio = instructions["ours"] / pin_instructions if pin_instructions else nan
-        flag = "" if target is None or not pin_ns or max(ratio, instruction_ratio) <= target else f"  (> {target})"
-        print(f"{robot_name:{width}} {quantity:17} {counts['mul']:>5}/{counts['add']:<5} {best['ours']:8.1f} "
-              f"{(f'{pin_ns:8.1f}' if pin_ns else '       -')} {ratio:6.2f} "
-              f"{instructions.get('ours', nan):10.0f} {instructions.get('pinocchio', nan):10.0f} "
-              f"{instruction_ratio:6.2f}{flag}")
-    print(f"\nwall: best of {args.repeats} runs of {args.calls} calls over {args.states} random states; "
-          f"instructions: callgrind, {args.valgrind_calls} calls; ratio = ours / Pinocchio (targets of the default "
-          f"folders: {', '.join(f'{q} <= {t}' for q, t in TARGET_RATIOS.items())}, else <= {TARGET_RATIO}); "
-          f"NAME_trace: the thesis' trace derivation, NAME_drives: the drive model against Pinocchio with armature")
+    print(f"{'robot':{width}} {'function':17} {'mul/add':>11} {'ours ns':>8} {'Pin. ns':>8} {'peer ns':>8} "
+          f"{'ours instr':>10} {'Pin. instr':>10} {'peer instr':>10} {'t/Pin.':>6} {'i/Pin.':>6} {'t/peer':>6} "
+          f"{'i/peer':>6}")
+    for row in rows:
+        ns = {side: f"{row.timings[side].wall:8.1f}" if side in row.timings else "       -"
+              for side in ("ours", "pinocchio", "peer")}
+        missed = row.missed()
+        print(f"{row.model:{width}} {row.quantity:17} {row.counts['mul']:>5}/{row.counts['add']:<5} {ns['ours']} "
+              f"{ns['pinocchio']} {ns['peer']} {row.instructions.get('ours', nan):10.0f} "
+              f"{row.instructions.get('pinocchio', nan):10.0f} {row.instructions.get('peer', nan):10.0f} "
+              f"{row.ratio('pinocchio', False):6.2f} {row.ratio('pinocchio', True):6.2f} "
+              f"{row.ratio('peer', False):6.2f} {row.ratio('peer', True):6.2f}"
+              + (f"  ({'; '.join(missed)})" if missed else ""))
+    print(f"\nns: wall time, best of {args.repeats} runs of {args.calls} calls over {args.states} random states; "
+          f"instr: callgrind instructions per call, {args.valgrind_calls} calls; t/ and i/: ours / theirs of time "
+          f"and of instructions. Pin.: Pinocchio's library (bias: nonLinearEffects, coriolis: nonLinearEffects "
+          f"without gravity); peer: Pinocchio's algorithms traced on casadi::SX and emitted by CasADi's code "
+          f"generator (cse), the same flags. Targets: i/peer <= {PEER_TARGET} on {', '.join(PEER_TARGET_ROBOTS)}; "
+          f"i/Pin. <= {', '.join(f'{t} on {r}' for r, t in LIBRARY_TARGETS.items())}; t/ and i/Pin. <= "
+          f"{', '.join(f'{t} for {q}' for q, t in TARGET_RATIOS.items())}, else <= {TARGET_RATIO}. NAME_trace: the "
+          f"thesis' trace derivation, NAME_drives: the drive model against Pinocchio with armature")
+
+
+def run_large_table(args: argparse.Namespace) -> None:
+    """Print M (and tau) of the large random chains (--large-ndof) against Pinocchio's library:
+    CPU and wall ns per call, callgrind instructions per call."""
+    build_dir = Path(args.build_dir) if args.build_dir else cache_dir("bench")
+    build_dir.mkdir(parents=True, exist_ok=True)
+    pin_object = pinocchio_object(build_dir)
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="gen-bench-large-") as scratch:
+        for ndof in args.large_ndof:
+            model = build_model(random_robot(ndof, Path(scratch)))
+            core = dataclasses.replace(model, functions={q: model.functions[q] for q in THESIS_QUANTITIES})
+            harness = build_harness(core, Path(scratch), pin_object, args.states)
+            check_before_timing(harness, model.name)
+            for quantity in ("mass_matrix", "inverse_dynamics"):
+                timings, instructions = time_sides(harness, quantity, ["ours", "pinocchio"], args, Path(scratch))
+                rows.append((model.name, quantity, timings, instructions))
+    nan = float("nan")
+    print(f"\n{'robot':9} {'function':17} {'ours CPU ns':>11} {'Pin. CPU ns':>11} {'ratio':>6} {'ours ns':>8} "
+          f"{'Pin. ns':>8} {'ours instr':>10} {'Pin. instr':>10} {'ratio':>6}")
+    for name, quantity, timings, instructions in rows:
+        ours, theirs = timings["ours"], timings["pinocchio"]
+        ratio = ours.cpu / theirs.cpu
+        flag = "" if quantity != "mass_matrix" or ratio <= LARGE_TARGET else f"  (> {LARGE_TARGET})"
+        print(f"{name:9} {quantity:17} {ours.cpu:11.0f} {theirs.cpu:11.0f} {ratio:6.2f} {ours.wall:8.0f} "
+              f"{theirs.wall:8.0f} {instructions.get('ours', nan):10.0f} {instructions.get('pinocchio', nan):10.0f} "
+              f"{instructions.get('ours', nan) / instructions.get('pinocchio', nan):6.2f}{flag}")
+    print(f"\nCPU ns: this thread's CPU time per call (CLOCK_THREAD_CPUTIME_ID), ns: wall time, each the best of "
+          f"{args.repeats} runs of {args.calls} calls; target: M's CPU time <= {LARGE_TARGET} of Pinocchio's crba")
 
 
 def run_generation_table(args: argparse.Namespace) -> None:
@@ -405,7 +518,15 @@ def parser() -> argparse.ArgumentParser:
     result.add_argument("--max-ndof", type=int, default=12, help="largest synthetic chain timed (default %(default)s)")
     result.add_argument("--build-dir", help="cache of Pinocchio's compiled side (default: bench/ of the per-user "
                                              "cache, ~/.cache/wamrc/bench on Linux, or $WAMRC_CACHE_DIR/bench)")
+    result.add_argument("--random-ndof", type=int, nargs="*", default=[24], metavar="N",
+                        help="random N-DOF chains (gen.bench_models.random_robot_file, named randomN) timed after "
+                             "--robots (default %(default)s)")
     result.add_argument("--skip-pinocchio", action="store_true", help="time the generated C only")
+    result.add_argument("--skip-peer", action="store_true",
+                        help="no Pinocchio-generated code (its generator takes minutes to compile once)")
+    result.add_argument("--skip-large", action="store_true", help="no table of M on large random chains")
+    result.add_argument("--large-ndof", type=int, nargs="+", default=[48], metavar="N",
+                        help="random chains of the large-chain table (default %(default)s)")
     result.add_argument("--no-variants", dest="variants", action="store_false",
                         help="run-time table: the default folders only (no NAME_trace, NAME_drives)")
     result.add_argument("--skip-valgrind", action="store_true", help="no instruction counts")
@@ -443,9 +564,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if args.python_only:
         args.skip_runtime = args.skip_generation = args.skip_scale = True
+    if args.skip_runtime or args.skip_pinocchio:
+        args.skip_large = True
     try:
         if not args.skip_runtime:
             run_time_table(args)
+        if not args.skip_large:
+            run_large_table(args)
         if not args.skip_python:
             run_python_table(args)
     except CacheError as error:

@@ -1,5 +1,5 @@
-"""Pinocchio models for the benchmark (gen.bench), and synthetic robot files for timing the
-generator.
+"""Pinocchio models for the benchmark (gen.bench), synthetic robot files for timing the
+generator, and random chains that have none of the special geometry of real arms.
 
 Panda and UR5 come from example-robot-data's URDFs (gen.urdf_models; the Panda without its hand
 and fingers, so that link 7 is the bare arm link of gen/robots/panda.toml); every other robot is
@@ -73,4 +73,36 @@ def synthetic_robot_file(ndof: int) -> str:
             f"inertia = [{0.02 * mass:.6f}, {0.018 * mass:.6f}, {0.012 * mass:.6f}, 0.0001, -0.0002, 0.0003]\n"
         )
     header = f'name = "chain{ndof}"\nconvention = "standard"\ngravity = [0.0, 0.0, -9.81]\n\n'
+    return header + "\n".join(rows)
+
+
+RANDOM_SEED = 27
+
+
+def random_robot_file(ndof: int, seed: int = RANDOM_SEED) -> str:
+    """A TOML robot file of a random N-DOF revolute chain, standard DH, named randomN: every a
+    and d non-zero (0.05-0.3 m, either sign), the twists of joints 1, 3, 5, ... +-pi/2 and of joints
+    2, 4, 6, ... arbitrary (0.2-1.3 rad, either sign: away from 0 and +-pi/2), masses 0.5-3 kg, the centre of mass
+    anywhere within 5 cm of the frame origin, and the inertia of a solid box (sides 2-20 cm) in a
+    random orientation: no zero, +-1 or pi/2 entry that the generator could exploit except the
+    right angles of half the twists."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for i in range(ndof):
+        a, d = (rng.choice([-1.0, 1.0]) * rng.uniform(0.05, 0.3) for _ in range(2))
+        alpha = f'"{rng.choice(["-", ""])}pi/2"' if i % 2 == 0 else f"{rng.choice([-1.0, 1.0]) * rng.uniform(0.2, 1.3):.6f}"
+        mass = rng.uniform(0.5, 3.0)
+        sides = rng.uniform(0.02, 0.2, 3) ** 2
+        principal = mass / 12.0 * (sides.sum() - sides)
+        rotation, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        tensor = rotation @ np.diag(principal) @ rotation.T
+        com = rng.uniform(-0.05, 0.05, 3)
+        rows.append(
+            "[[link]]\n"
+            'joint = "revolute"\n'
+            f"a = {a:.6f}\nalpha = {alpha}\nd = {d:.6f}\ntheta = 0.0\nmass = {mass:.6f}\n"
+            f"com = [{', '.join(f'{c:.6f}' for c in com)}]\n"
+            f"inertia = [{', '.join(f'{tensor[r, c]:.9f}' for r, c in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)))}]\n"
+        )
+    header = f'name = "random{ndof}"\nconvention = "standard"\ngravity = [0.0, 0.0, -9.81]\n\n'
     return header + "\n".join(rows)

@@ -49,6 +49,14 @@ void pin_mass_matrix(const double *q, double *m) {
   Eigen::Map<Eigen::MatrixXd>(m, n, n) = loaded->data.M;
 }
 
+// V + G, Pinocchio's own fused bias term.
+void pin_bias(const double *q, const double *qd, double *bias) {
+  const int n = loaded->model.nq;
+  pinocchio::nonLinearEffects(loaded->model, loaded->data, Eigen::Map<const Eigen::VectorXd>(q, n),
+                              Eigen::Map<const Eigen::VectorXd>(qd, n));
+  Eigen::Map<Eigen::VectorXd>(bias, n) = loaded->data.nle;
+}
+
 void pin_coriolis(const double *q, const double *qd, double *v) {
   const int n = loaded->model.nq;
   pinocchio::nonLinearEffects(loaded->model_without_gravity, loaded->data_without_gravity,

@@ -4,6 +4,7 @@ gen.recursive for the algorithms and gen.trace for the reference).
 
 `functions`, by quantity (inputs -> output):
 - "mass_matrix" (q) -> M, "coriolis" (q, qd) -> V (gravity excluded), "gravity" (q) -> G,
+  "bias" (q, qd) -> V + G (Pinocchio's nonLinearEffects, one pass sharing the kinematics),
   "inverse_dynamics" (q, qd, qdd) -> tau = M qdd + V + G: the thesis' quantities (eqs. 18-22),
   from either derivation;
 - "coriolis_matrix" (q, qd) -> C, the Christoffel form (C qd = V, dM/dt = C + C^T);
@@ -18,7 +19,7 @@ The last four come with the recursive derivation only.
 With numeric parameters the robot file's data are baked in as constants; with
 `runtime_parameters=True` the functions that depend on them take the parameter vector p
 (gen.drives.parameter_names order) as their last input. With `drives=True` the robot file's
-rotor inertia and friction enter (gen.drives). `derivation="trace"` derives the thesis' four
+rotor inertia and friction enter (gen.drives). `derivation="trace"` derives the thesis'
 quantities from the literal U_ij trace formulas of eqs. 17-22 (gen.trace) instead.
 
 Building the model also checks M(q) of the robot file's parameters at a few sampled
@@ -42,16 +43,16 @@ from gen.robot import DRIVE_FIELDS, PARAMETERS_PER_LINK, Robot, RobotFileError, 
 from gen.kinematics import Kinematics
 from gen.symbolic import CASADI
 
-QUANTITIES = ("mass_matrix", "coriolis", "gravity", "inverse_dynamics")
+QUANTITIES = ("mass_matrix", "coriolis", "gravity", "bias", "inverse_dynamics")
 """The thesis' quantities, which every derivation gives."""
 TERMS = ("coriolis_matrix", "regressor", "base_regressor", "friction")
 """The further model terms of the recursive derivation (friction: with the drives only)."""
 DERIVATIONS = ("recursive", "trace")
 SAMPLED_CONFIGURATIONS = 3  # seeded, inside the joint limits (or [-pi, pi])
 SINGULAR_TOLERANCE = 1e-12  # an eigenvalue of M at most this times the largest counts as zero
-OUTPUT_NAMES = {"mass_matrix": "M", "coriolis": "V", "gravity": "G", "inverse_dynamics": "tau",
+OUTPUT_NAMES = {"mass_matrix": "M", "coriolis": "V", "gravity": "G", "bias": "bias", "inverse_dynamics": "tau",
                 "coriolis_matrix": "C", "regressor": "Y", "base_regressor": "Yb", "friction": "tau_f"}
-INPUT_NAMES = {"mass_matrix": ("q",), "coriolis": ("q", "qd"), "gravity": ("q",),
+INPUT_NAMES = {"mass_matrix": ("q",), "coriolis": ("q", "qd"), "gravity": ("q",), "bias": ("q", "qd"),
                "inverse_dynamics": ("q", "qd", "qdd"), "coriolis_matrix": ("q", "qd"),
                "regressor": ("q", "qd", "qdd"), "base_regressor": ("q", "qd", "qdd"), "friction": ("qd",)}
 PARAMETER_FREE = frozenset({"regressor", "base_regressor"})
@@ -176,6 +177,7 @@ def _recursive_quantities(robot: Robot, p: list[Any], drives: bool, q: ca.SX, qd
         "mass_matrix": _matrix(recursive.mass_matrix(states, bodies, rotor)),
         "coriolis": ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd_list, zero, recursive.ZERO)),
         "gravity": ca.vertcat(*recursive.gravity_torques(states, bodies, gravity)),
+        "bias": ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd_list, zero, gravity)),
         "inverse_dynamics": ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd_list, qdd_list, gravity, rotor)),
         "coriolis_matrix": _matrix(recursive.coriolis_matrix(states, bodies, qd_list)),
     }
@@ -189,8 +191,8 @@ def _torque(robot: Robot, p: list[Any], drives: bool, q: ca.SX, qd: ca.SX, qdd: 
 
 
 def _trace_quantities(robot: Robot, p: list[Any], drives: bool, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> dict[str, ca.SX]:
-    """M, V, G and tau from the literal trace formulas (eqs. 17-22, gen.trace), with the rotor
-    inertias added to M's diagonal and to tau if `drives`."""
+    """M, V, G, V + G and tau from the literal trace formulas (eqs. 17-22, gen.trace), with the
+    rotor inertias added to M's diagonal and to tau if `drives`."""
     n = robot.ndof
     standard = p[:PARAMETERS_PER_LINK * n]
     kinematics = Kinematics(robot, q, CASADI)
@@ -201,7 +203,8 @@ def _trace_quantities(robot: Robot, p: list[Any], drives: bool, q: ca.SX, qd: ca
     if rotor is not None:
         mass = mass + ca.diag(ca.vertcat(*rotor))
     tau = mass @ qdd + velocity + gravity
-    return {"mass_matrix": mass, "coriolis": velocity, "gravity": gravity, "inverse_dynamics": tau}
+    return {"mass_matrix": mass, "coriolis": velocity, "gravity": gravity, "bias": velocity + gravity,
+            "inverse_dynamics": tau}
 
 
 def _matrix(rows: list[list[Any]]) -> ca.SX:

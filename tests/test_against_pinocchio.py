@@ -7,6 +7,7 @@ each of STATES seeded random states (q, qd, qdd) every quantity must agree to RE
 
     M   = crba (upper triangle, symmetrised)       V   = nonLinearEffects - G
     G   = computeGeneralizedGravity                tau = rnea(q, qd, qdd)
+    V + G (bias) = nonLinearEffects
 
 with the relative error of one quantity at one state ||ours - reference|| / ||reference||
 (Frobenius norm for M). A failing assertion lists the largest error of every quantity.
@@ -31,7 +32,7 @@ from gen.model import MATRIX_OUTPUTS, QUANTITIES, SymbolicModel, build_model
 from gen.robot import Robot, load
 from wamrc.dynamics.compiled import CompiledDynamics
 
-RELATIVE = 1e-10
+RELATIVE = 1e-12
 BACKENDS = ("casadi", "c")
 STATES = 100
 TEST_ROBOTS = Path(__file__).parent / "robots"
@@ -65,13 +66,15 @@ def pinocchio_values(model: pin.Model, states: dict[str, np.ndarray]) -> dict[st
         gravity = pin.computeGeneralizedGravity(model, data, q).copy()
         values["mass_matrix"].append(np.triu(upper) + np.triu(upper, 1).T)
         values["gravity"].append(gravity)
-        values["coriolis"].append(pin.nonLinearEffects(model, data, q, qd) - gravity)
+        bias = pin.nonLinearEffects(model, data, q, qd).copy()
+        values["bias"].append(bias)
+        values["coriolis"].append(bias - gravity)
         values["inverse_dynamics"].append(pin.rnea(model, data, q, qd, qdd).copy())
     return {quantity: np.array(rows) for quantity, rows in values.items()}
 
 
 def casadi_values(functions: dict[str, ca.Function], states: dict[str, np.ndarray], p=None) -> dict[str, np.ndarray]:
-    """Evaluate each of the four CasADi Functions on all states at once (`casadi_evaluate`)."""
+    """Evaluate each of the thesis' CasADi Functions on all states at once (`casadi_evaluate`)."""
     return {quantity: casadi_evaluate(functions[quantity], states, p) for quantity in QUANTITIES}
 
 
@@ -91,7 +94,7 @@ def casadi_evaluate(function: ca.Function, states: dict[str, np.ndarray], p=None
 
 
 def compiled_values(dynamics: CompiledDynamics, states: dict[str, np.ndarray], p=None) -> dict[str, np.ndarray]:
-    """Call the four compiled C functions on all states at once (`compiled_evaluate`)."""
+    """Call the thesis' compiled C functions on all states at once (`compiled_evaluate`)."""
     return {quantity: compiled_evaluate(dynamics, quantity, states, p) for quantity in QUANTITIES}
 
 

@@ -10,9 +10,10 @@ import casadi as ca
 import jinja2
 
 import gen
-from gen.emit.instructions import translate
+from gen.emit.instructions import COSINE, SINE, translate
 from gen.drives import drive_kinds
 from gen.emit.split import WORK, split
+from gen.emit.trig import LANES, REDUCTION_LIMIT, prologue
 from gen.emit.units import MAX_UNIT_STATEMENTS, Unit, units
 from gen.model import MATRIX_OUTPUTS, SymbolicModel
 from gen.robot import ROBOTS_DIR, Robot
@@ -34,6 +35,7 @@ SUMMARIES = {
     "mass_matrix": "M(q): joint-space inertia matrix, symmetric positive definite (thesis eq. 20).",
     "coriolis": "V(q, qd): Coriolis and centripetal torques, gravity excluded (thesis eq. 21, errata form).",
     "gravity": "G(q): gravity torques (thesis eq. 22, errata sign).",
+    "bias": "V(q, qd) + G(q): Coriolis, centripetal and gravity torques in one pass (Pinocchio's nonLinearEffects).",
     "inverse_dynamics": "tau = M(q) qdd + V(q, qd) + G(q) (thesis eq. 18).",
     "coriolis_matrix": "C(q, qd): Coriolis matrix (Christoffel symbols), C qd = V, dM/dt = C + C^T.",
     "regressor": "Y(q, qd, qdd): tau = Y pi for every parameter vector pi.",
@@ -82,7 +84,7 @@ class CFunction:
     """One emitted public C function: its prototype, documentation, the inputs it never reads
     (cast to void, or -Wextra rejects the unused parameter) and its body, either one part (the
     statements inline) or several static parts called in order, which pass values through a
-    `work` array of work_size doubles."""
+    `work` array of work_size doubles; `prologue`: the trig prologue (gen.emit.trig), run first."""
 
     name: str
     summary: str
@@ -91,6 +93,7 @@ class CFunction:
     parts: tuple[CPart, ...]
     work_size: int
     unused_inputs: tuple[str, ...]
+    prologue: tuple[str, ...] = ()
 
 
 def c_parameters(function: ca.Function) -> list[dict]:
@@ -128,14 +131,17 @@ def c_function(prefix: str, name: str, function: ca.Function, summary: str, oper
     """Translate `function` (gen.emit.instructions) in `precision` as the C function `name`, cut
     into parts of at most max_statements statements each (gen.emit.split; None: never cut)."""
     real = "float" if precision == "float" else "double"
-    parts, work_size = split(translate(function, precision), max_statements)
-    used = {array for part in parts for array in part.arrays}
+    translation = translate(function, precision)
+    parts, work_size = split(translation.statements, max_statements)
+    used = {array for part in parts for array in part.arrays} | {array for array, _ in translation.angles}
     unused = tuple(arg for arg in function.name_in() if arg not in used)
     whole = signature(function, name, real)
+    trig = tuple(prologue(prefix, translation.angles, real))
     if len(parts) == 1:
         emitted = [CPart(name, whole, "", parts[0].registers, parts[0].statements, real)]
-        return CFunction(name, summary, whole, operations, tuple(emitted), 0, unused)
-    declarations = dict(parameters(function, real)) | {WORK: f"{real} *{WORK}"}
+        return CFunction(name, summary, whole, operations, tuple(emitted), 0, unused, trig)
+    declarations = (dict(parameters(function, real)) | {SINE: f"const {real} *{SINE}", COSINE: f"const {real} *{COSINE}"}
+                    | {WORK: f"{real} *{WORK}"})
     order = list(declarations)
     emitted = []
     for k, part in enumerate(parts):
@@ -145,7 +151,7 @@ def c_function(prefix: str, name: str, function: ca.Function, summary: str, oper
             part_name, f"void {part_name}({', '.join(declarations[a] for a in arrays)})",
             f"{part_name}({', '.join(arrays)});", part.registers, part.statements, real,
         ))
-    return CFunction(name, summary, whole, operations, tuple(emitted), work_size, unused)
+    return CFunction(name, summary, whole, operations, tuple(emitted), work_size, unused, trig)
 
 
 def describe_operations(counts: dict[str, int]) -> str:
@@ -216,6 +222,8 @@ def render(
         coulomb_width=repr(robot.coulomb_width) if robot.coulomb_width is not None else "",
         regressor="regressor" in model.functions,
         nbase=base.count if base else 0,
+        lanes=LANES,
+        reduction_limit=repr(REDUCTION_LIMIT),
     )
     environment = _environment()
     header = environment.get_template("dynamics.h.j2").render(context)

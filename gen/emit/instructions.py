@@ -2,9 +2,14 @@
 
 CasADi evaluates an SX Function as a register machine: each instruction reads work registers
 (or an input nonzero), applies one scalar operation and writes one register (or an output
-nonzero). Translating it one statement per instruction keeps the emitted C bit-for-bit the
-same computation CasADi's own virtual machine performs, with its dead-code elimination and
+nonzero). Translating it one statement per instruction keeps the emitted C the same
+computation CasADi's own virtual machine performs, with its dead-code elimination and
 register reuse (live-variable analysis) already done.
+
+One exception: the sine and cosine of an input element (a joint angle q_j) are not computed
+where the graph first needs them but all together, once per call, before the first statement
+(the function's `angles`, gen.emit.trig): an instruction sin(q_j) or cos(q_j) becomes a read of
+`sine[k]` or `cosine[k]`, k the angle's slot. Every other operation is translated as it stands.
 """
 
 from __future__ import annotations
@@ -55,6 +60,11 @@ class UnsupportedOperation(ValueError):
     """The Function uses an operation the C emitter has no translation for."""
 
 
+SINE, COSINE = "sine", "cosine"
+"""The arrays of the trig prologue (gen.emit.trig) that the statements read."""
+TRIGONOMETRIC = {ca.OP_SIN: SINE, ca.OP_COS: COSINE}
+
+
 @dataclass(frozen=True)
 class Statement:
     """One C statement of a translated Function, with what gen.emit.split needs to move it into
@@ -91,10 +101,39 @@ def single_precision(statement: str) -> str:
     return re.sub(r"(?<![\w.])(-?(?:\d+\.\d*|\.\d+|\d+)(?:e[-+]?\d+)?)(?![\w.\]])", r"\1f", statement)
 
 
-def translate(function: ca.Function, precision: str = "double") -> tuple[Statement, ...]:
+@dataclass(frozen=True)
+class Translation:
+    """A Function's statements, and the input elements (array, index) whose sine and cosine
+    they read from `sine[k]` and `cosine[k]`, k the position in `angles` (sorted)."""
+
+    statements: tuple[Statement, ...]
+    angles: tuple[tuple[str, int], ...] = ()
+
+
+def angles(function: ca.Function) -> tuple[tuple[str, int], ...]:
+    """The input elements (name, index) that `function` takes the sine or cosine of, sorted by
+    input position and index."""
+    inputs = function.name_in()
+    holds: dict[int, tuple[int, int]] = {}  # register -> (input, index) it holds
+    found: set[tuple[int, int]] = set()
+    for k in range(function.n_instructions()):
+        op = function.instruction_id(k)
+        args = function.instruction_input(k)
+        if op in TRIGONOMETRIC and args[0] in holds:
+            found.add(holds[args[0]])
+        if op != ca.OP_OUTPUT:
+            register = function.instruction_output(k)[0]
+            holds.pop(register, None)
+            if op == ca.OP_INPUT:
+                holds[register] = (args[0], args[1])
+    return tuple((inputs[position], index) for position, index in sorted(found))
+
+
+def translate(function: ca.Function, precision: str = "double") -> Translation:
     """Translate an SX Function whose inputs are dense column vectors named like the C
     parameters and whose outputs are written as dense row-major arrays of the same names: its
-    instructions in order, then the zeros of the outputs' structural zeros; precision "float"
+    instructions in order (the sines and cosines of input elements read from the trig
+    prologue's arrays), then the zeros of the outputs' structural zeros; precision "float"
     writes every literal and math function in single precision."""
     if not function.is_a("SXFunction"):
         raise TypeError(f"{function.name()}: only SX Functions can be emitted, got {function.class_name()}")
@@ -104,12 +143,22 @@ def translate(function: ca.Function, precision: str = "double") -> tuple[Stateme
         if not (sparsity.is_dense() and sparsity.is_column()):
             raise ValueError(f"{function.name()}: input {name!r} must be a dense column vector")
     offsets = [output_offsets(function, k) for k in range(function.n_out())]
+    trig = angles(function)
+    slots = {angle: slot for slot, angle in enumerate(trig)}
+    holds: dict[int, tuple[str, int]] = {}  # register -> the input element it holds
     statements: list[Statement] = []
     for k in range(function.n_instructions()):
         op = function.instruction_id(k)
         args = function.instruction_input(k)
         result = function.instruction_output(k)[0]
-        if op == ca.OP_INPUT:
+        held = holds.get(args[0]) if op in TRIGONOMETRIC else None
+        if op != ca.OP_OUTPUT:
+            holds.pop(result, None)
+        if held is not None:
+            array = TRIGONOMETRIC[op]
+            statements.append(Statement(f"w{result} = {array}[{slots[held]}];", writes=result, array=array))
+        elif op == ca.OP_INPUT:
+            holds[result] = (inputs[args[0]], args[1])
             text = f"w{result} = {inputs[args[0]]}[{args[1]}];"
             statements.append(Statement(text, writes=result, array=inputs[args[0]]))
         elif op == ca.OP_OUTPUT:
@@ -133,4 +182,4 @@ def translate(function: ca.Function, precision: str = "double") -> tuple[Stateme
                           for i in range(function.sparsity_out(k).numel()) if i not in structural)
     if precision == "float":
         statements = [replace(statement, text=single_precision(statement.text)) for statement in statements]
-    return tuple(statements)
+    return Translation(tuple(statements), trig)

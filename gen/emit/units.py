@@ -67,6 +67,11 @@ class Unit:
         return any(len(piece.function.parts) > 1 for piece in self.pieces)
 
     @property
+    def has_trig(self) -> bool:
+        """True if a function of the unit has a trig prologue (and so needs NAME_sincos)."""
+        return any(piece.public and piece.function.prologue for piece in self.pieces)
+
+    @property
     def external(self) -> tuple[CPart, ...]:
         """The parts shared with other units: those this unit calls but does not define, then
         those it defines for other units (each declared before its use or definition)."""
