@@ -36,7 +36,7 @@ from typing import Any, Callable
 import casadi as ca
 import numpy as np
 
-from gen import recursive, trace
+from gen import base_frame, recursive, trace
 from gen.base_parameters import BaseParameters, base_parameters, base_regressor, grouped_torque
 from gen.drives import Drives, drive_kinds, parameter_names, parameter_values
 from gen.robot import DRIVE_FIELDS, PARAMETERS_PER_LINK, Robot, RobotFileError, RobotFileWarning, raise_if_strict
@@ -73,6 +73,9 @@ class SymbolicModel:
     warnings: tuple[RobotFileWarning, ...] = field(default=(), compare=False)  # the robot's, then M's
     drives: bool = False
     derivation: str = "recursive"
+    factors: dict[str, ca.Function] = field(default_factory=dict, compare=False)
+    """The base-frame factors of the terms a large chain's C computes in a loop (gen.base_frame):
+    by quantity, a Function of the same inputs named NAME_QUANTITY_factors."""
 
     @property
     def name(self) -> str:
@@ -133,24 +136,35 @@ def build_model(robot: Robot, runtime_parameters: bool = False, strict: bool = F
         outputs["friction"] = ca.vertcat(*model_drives.friction([qd[k] for k in range(n)], ca.tanh))
     symbols_by_name = {"q": q, "qd": qd, "qdd": qdd}
     prefix = model_name(robot, runtime_parameters, drives, derivation)
+
+    def arguments(quantity: str) -> list[tuple[str, ca.SX]]:
+        args = [(name, symbols_by_name[name]) for name in INPUT_NAMES[quantity]]
+        return args + ([("p", p_sym)] if runtime_parameters and quantity not in PARAMETER_FREE else [])
+
     functions = {}
     for quantity in (*QUANTITIES, *TERMS):
         if quantity not in outputs:
             continue
-        args = [(name, symbols_by_name[name]) for name in INPUT_NAMES[quantity]]
-        if runtime_parameters and quantity not in PARAMETER_FREE:
-            args.append(("p", p_sym))
+        args = arguments(quantity)
         expression = ca.cse(ca.densify(ca.SX(outputs[quantity])))
         functions[quantity] = ca.Function(
             f"{prefix}_{quantity}", [value for _, value in args], [expression],
             [name for name, _ in args], [OUTPUT_NAMES[quantity]],
         )
+    factors = {}
+    if derivation == "recursive":
+        for quantity, expressions in _base_frame_factors(robot, p, symbols, drives, q, qd, qdd).items():
+            args = arguments(quantity)
+            factors[quantity] = ca.Function(
+                f"{prefix}_{quantity}_factors", [value for _, value in args],
+                [ca.cse(ca.densify(ca.SX(value))) for value in expressions.values()],
+                [name for name, _ in args], list(expressions))
     parameters = [values] if runtime_parameters else []
     warnings = robot.warnings + singular_mass_matrix(robot, lambda q: functions["mass_matrix"](q, *parameters))
     if "base_regressor" in functions:
         warnings += base_parameters(robot, drives).warnings
     raise_if_strict(warnings, strict)
-    return SymbolicModel(robot, runtime_parameters, functions, warnings, drives, derivation)
+    return SymbolicModel(robot, runtime_parameters, functions, warnings, drives, derivation, factors)
 
 
 def _model_parts(robot: Robot, p: list[Any], drives: bool, q: ca.SX, fold_rotors: bool = True):
@@ -181,6 +195,34 @@ def _recursive_quantities(robot: Robot, p: list[Any], drives: bool, q: ca.SX, qd
         "inverse_dynamics": ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd_list, qdd_list, gravity, rotor)),
         "coriolis_matrix": _matrix(recursive.coriolis_matrix(states, bodies, qd_list)),
     }
+
+
+def _base_frame_factors(robot: Robot, p: list[Any], symbols: list[ca.SX], drives: bool, q: ca.SX, qd: ca.SX,
+                        qdd: ca.SX) -> dict[str, dict[str, ca.SX]]:
+    """The base-frame factors (gen.base_frame) of the terms that a chain of this size computes in
+    a loop: M and C of the model's parameters p, Y of the symbols (its columns are the
+    derivatives in them)."""
+    n = robot.ndof
+    wanted = [quantity for quantity in base_frame.LOOP_FROM if base_frame.looped(quantity, n)]
+    if not wanted:
+        return {}
+    states, bodies, rotor, _ = _model_parts(robot, p, drives, q)
+    qd_list, qdd_list = [qd[k] for k in range(n)], [qdd[k] for k in range(n)]
+    result = {}
+    if "mass_matrix" in wanted:
+        result["mass_matrix"] = base_frame.mass_matrix_factors(states, bodies, rotor)
+    if "coriolis_matrix" in wanted:
+        result["coriolis_matrix"] = base_frame.coriolis_matrix_factors(states, bodies, qd_list)
+    if "regressor" in wanted:
+        standard = ca.vertcat(*symbols[:PARAMETERS_PER_LINK * n])
+        links = recursive.link_inertias(robot, symbols[:PARAMETERS_PER_LINK * n])
+        drive_symbols = ca.vertcat(*symbols[PARAMETERS_PER_LINK * n:])
+        drive_columns = (ca.jacobian(_torque(robot, symbols, drives, q, qd, qdd), drive_symbols)
+                         if drive_symbols.numel() else ca.SX(n, 0))
+        gravity = tuple(float(g) for g in robot.gravity)
+        result["regressor"] = base_frame.regressor_factors(states, standard, links, qd_list, qdd_list, gravity,
+                                                           drive_columns)
+    return result
 
 
 def _torque(robot: Robot, p: list[Any], drives: bool, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> ca.SX:

@@ -316,24 +316,7 @@ def inverse_dynamics(states: Sequence[JointState], bodies: Sequence[Inertia], qd
     Gravity enters as the base acceleration -g (g is the gravitational acceleration), so no
     link needs a separate gravity term."""
     n = len(states)
-    w, wd, vd = ZERO, ZERO, scale(-1.0, gravity)
-    spin = Spin.of(w, wd)
-    forces, moments = [], []
-    for j, (state, body) in enumerate(zip(states, bodies)):
-        # origin j: vd_j = R^T (vd_{j-1} + U_{j-1} p_j) (+ 2 w x qd z + qdd z if prismatic)
-        vd = state.to_child(add(vd, spin.times(state.p)))
-        w_parent = state.to_child(w)
-        wd_parent = state.to_child(wd)
-        if state.joint.revolute:
-            w = (w_parent[0], w_parent[1], w_parent[2] + qd[j])
-            wd = (wd_parent[0] + w_parent[1] * qd[j], wd_parent[1] - w_parent[0] * qd[j], wd_parent[2] + qdd[j])
-        else:
-            w, wd = w_parent, wd_parent
-            vd = add(vd, (2.0 * (w[1] * qd[j]), -2.0 * (w[0] * qd[j]), qdd[j]))
-        spin = Spin.of(w, wd)
-        # F_j = m vd + U h,  N_j = I wd + w x (I w) + h x vd
-        forces.append(add(scale(body.m, vd), spin.times(body.h)))
-        moments.append(add(add(body.times(wd), cross(w, body.times(w))), cross(body.h, vd)))
+    moments, forces = zip(*link_wrenches(states, bodies, qd, qdd, gravity))
     tau: list[Scalar] = [0.0] * n
     f, nm = ZERO, ZERO
     for j in reversed(range(n)):
@@ -348,6 +331,31 @@ def inverse_dynamics(states: Sequence[JointState], bodies: Sequence[Inertia], qd
         if rotor is not None and not (_is_zero(rotor[j]) or _is_zero(qdd[j])):
             tau[j] = tau[j] + rotor[j] * qdd[j]
     return tau
+
+
+def link_wrenches(states: Sequence[JointState], bodies: Sequence[Inertia], qd: Sequence[Scalar],
+                  qdd: Sequence[Scalar], gravity: Vec) -> list[Force]:
+    """The forward pass of `inverse_dynamics`: each body's Newton-Euler wrench (N_j, F_j), about
+    the origin of frame j in frame j, gravity included as the base acceleration -g."""
+    w, wd, vd = ZERO, ZERO, scale(-1.0, gravity)
+    spin = Spin.of(w, wd)
+    wrenches = []
+    for j, (state, body) in enumerate(zip(states, bodies)):
+        # origin j: vd_j = R^T (vd_{j-1} + U_{j-1} p_j) (+ 2 w x qd z + qdd z if prismatic)
+        vd = state.to_child(add(vd, spin.times(state.p)))
+        w_parent = state.to_child(w)
+        wd_parent = state.to_child(wd)
+        if state.joint.revolute:
+            w = (w_parent[0], w_parent[1], w_parent[2] + qd[j])
+            wd = (wd_parent[0] + w_parent[1] * qd[j], wd_parent[1] - w_parent[0] * qd[j], wd_parent[2] + qdd[j])
+        else:
+            w, wd = w_parent, wd_parent
+            vd = add(vd, (2.0 * (w[1] * qd[j]), -2.0 * (w[0] * qd[j]), qdd[j]))
+        spin = Spin.of(w, wd)
+        # F_j = m vd + U h,  N_j = I wd + w x (I w) + h x vd
+        wrenches.append((add(add(body.times(wd), cross(w, body.times(w))), cross(body.h, vd)),
+                         add(scale(body.m, vd), spin.times(body.h))))
+    return wrenches
 
 
 def _is_zero(value: Scalar) -> bool:
@@ -399,11 +407,7 @@ def mass_matrix(states: Sequence[JointState], bodies: Sequence[Inertia],
     composite = composite_inertias(states, bodies)
     m: list[list[Scalar]] = [[0.0] * n for _ in range(n)]
     for j in range(n):
-        body = composite[j]
-        if states[j].joint.revolute:
-            f, nm = (-body.h[1], body.h[0], 0.0), (body.xz, body.yz, body.zz)
-        else:
-            f, nm = (0.0, 0.0, body.m), (body.h[1], -body.h[0], 0.0)
+        nm, f = _axis_force(states[j], composite[j])
         for k in range(j, -1, -1):
             if k < j:
                 child = states[k + 1]
@@ -493,6 +497,27 @@ def coriolis_matrix(states: Sequence[JointState], bodies: Sequence[Inertia], qd:
     R. Featherstone, "Rigid Body Dynamics Algorithms", 2008, ch. 2 (spatial cross products) and
     sec. 6.2 (CRBA)."""
     n = len(states)
+    forces, axis_rates = coriolis_forces(states, bodies, qd)
+    c: list[list[Scalar]] = [[0.0] * n for _ in range(n)]
+    for j in range(n):
+        column, q_force, g_force = forces[j]
+        c[j][j] = _along_axis(states[j], *q_force) + _along_axis(states[j], *g_force)  # S_j . T_j
+        for k in range(j - 1, -1, -1):  # Q and g carried down separately: T = Q + g, W = Q - g (halved)
+            child = states[k + 1]
+            q_force, g_force, column = (_force_to_parent(child, *force) for force in (q_force, g_force, column))
+            along_q, along_g = _along_axis(states[k], *q_force), _along_axis(states[k], *g_force)
+            c[k][j] = along_q + along_g
+            doubled = dot(axis_rates[k][0], column[0]) + dot(axis_rates[k][1], column[1])
+            c[j][k] = (doubled + doubled) + (along_q - along_g)
+    return c
+
+
+def coriolis_forces(states: Sequence[JointState], bodies: Sequence[Inertia],
+                    qd: Sequence[Scalar]) -> tuple[list[tuple[Force, Force, Force]], list[Motion]]:
+    """What `coriolis_matrix` combines: per joint j, in frame j, the halved spatial forces F_j / 2,
+    Q_j / 2 and g_j / 2 (T_j = (Q_j + g_j) / 2, W_j = (Q_j - g_j) / 2); and each joint's axis
+    rate Sdot_k = v_k x S_k in frame k."""
+    n = len(states)
     half = [body.scaled(0.5) for body in bodies]
     velocities = link_velocities(states, qd)
     composite, rates = list(half), [_ZERO_INERTIA] * n
@@ -504,22 +529,15 @@ def coriolis_matrix(states: Sequence[JointState], bodies: Sequence[Inertia], qd:
         composite[j - 1] = composite[j - 1] + child_in_parent(child, state)
         momenta[j - 1] = _sum_forces(momenta[j - 1], _force_to_parent(state, *momenta[j]))
     axis_rates = [_axis_rate(state, *velocity) for state, velocity in zip(states, velocities)]
-    c: list[list[Scalar]] = [[0.0] * n for _ in range(n)]
+    forces = []
     for j in range(n):
         state, (w, u) = states[j], velocities[j]
         column = _axis_force(state, composite[j])  # F_j / 2
         rate = _axis_force(state, rates[j])  # dF_j/dt / 2 as seen from frame j; Q_j / 2 adds v_j x* F_j / 2
         q_force = _sum_forces(rate, (add(cross(w, column[0]), cross(u, column[1])), cross(w, column[1])))
         g_force = _sum_forces(_axis_cross_force(state, *momenta[j]), composite[j].times_motion(*axis_rates[j]))
-        c[j][j] = _along_axis(state, *q_force) + _along_axis(state, *g_force)  # S_j . T_j
-        for k in range(j - 1, -1, -1):  # Q and g carried down separately: T = Q + g, W = Q - g (halved)
-            child = states[k + 1]
-            q_force, g_force, column = (_force_to_parent(child, *force) for force in (q_force, g_force, column))
-            along_q, along_g = _along_axis(states[k], *q_force), _along_axis(states[k], *g_force)
-            c[k][j] = along_q + along_g
-            doubled = dot(axis_rates[k][0], column[0]) + dot(axis_rates[k][1], column[1])
-            c[j][k] = (doubled + doubled) + (along_q - along_g)
-    return c
+        forces.append((column, q_force, g_force))
+    return forces, axis_rates
 
 
 def link_velocities(states: Sequence[JointState], qd: Sequence[Scalar]) -> list[Motion]:

@@ -25,7 +25,7 @@ import gen.emit.folder
 import gen.robot
 from gen.__main__ import GENERATED_DIR
 from gen.emit import check, emit, file_names, write_generated
-from gen.emit.c_code import c_function
+from gen.emit.c_code import c_function, sincos_source
 from gen.emit.instructions import UnsupportedOperation, c_literal, translate
 from gen.model import INPUT_NAMES, MATRIX_OUTPUTS, OUTPUT_NAMES, PARAMETER_FREE, QUANTITIES, build_model
 from gen.opcount import count_operations
@@ -204,10 +204,10 @@ def test_header_declares_the_api(name, generated):
 
 
 def test_source_has_no_global_or_static_data(generated, tmp_path):
-    """At top level of every source only function definitions: the public ones and, for a
-    function cut into parts (here wam7 with parts of at most 40 statements, in units of at most
-    2000), its parts, static unless another unit calls them (then declared in both), the only
-    use of `static`."""
+    """At top level of every source only function definitions: the public ones, the static
+    trig helper NAME_sincos (gen.emit.trig) and, for a function cut into parts (here wam7 with
+    parts of at most 40 statements, in units of at most 2000), its parts, static unless another
+    unit calls them (then declared in both): the only uses of `static`."""
     parts = tmp_path / "wam7"
     parts.mkdir()
     write_generated(build_model(load("wam7")), parts, max_statements=40, max_unit_statements=2000)
@@ -218,7 +218,8 @@ def test_source_has_no_global_or_static_data(generated, tmp_path):
             top_level = [line for line in source.splitlines()
                          if line and not line.startswith((" ", "/*", " *", "#", "{", "}"))]
             assert all(line.startswith((f"void {name}_", f"static {name.upper()}_NOINLINE void {name}_",
-                                        f"{name.upper()}_NOINLINE void {name}_")) for line in top_level)
+                                        f"{name.upper()}_NOINLINE void {name}_", f"static void {name}_sincos("))
+                       for line in top_level)
             assert all(line.endswith(")") or re.fullmatch(rf"void {name}_\w+_part\d+\(.*\);", line) for line in top_level)
             code = [line for line in source.splitlines() if not line.lstrip().startswith(("/*", "*"))]
             assert [line for line in code if "static" in line] == [line for line in top_level if line.startswith("static")]
@@ -534,10 +535,11 @@ def test_c_literal_rejects_non_finite_constants():
 def compile_function(function: ca.Function, tmp_path: Path):
     emitted = c_function("test", function.name(), function, "", "", None)
     (part,) = emitted.parts
-    lines = [emitted.signature, "{", *(f"    {line}" for line in part.declarations)]
+    lines = [emitted.signature, "{", *(f"    {line}" for line in (*part.declarations, *emitted.prologue))]
     lines += [f"    (void){name};" for name in emitted.unused_inputs] + [f"    {s}" for s in part.statements] + ["}"]
     source = tmp_path / "function.c"
-    source.write_text("#include <math.h>\n" + "\n".join(lines) + "\n")
+    source.write_text("#include <math.h>\n#include <stdint.h>\n#include <string.h>\n" + sincos_source("test")
+                      + "\n".join(lines) + "\n")
     library = tmp_path / "function.so"
     subprocess.run(["cc", *STRICT_FLAGS, "-o", library, source, "-lm"], check=True)
     return getattr(ctypes.CDLL(str(library)), function.name())

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from gen import base_frame
 from gen.bench_models import synthetic_robot_file
 from gen.emit import write_generated
 from gen.emit.c_code import MAX_STATEMENTS
@@ -58,10 +59,11 @@ def thesis_quantities(model: SymbolicModel) -> SymbolicModel:
 
 
 def c_functions(source: str) -> dict[str, list[str]]:
-    """Name -> statements (declarations left out) of every function defined in an emitted .c."""
+    """Name -> statements (declarations left out) of every function defined in an emitted .c
+    but the trig helper NAME_sincos (defined in every unit that calls it)."""
     pattern = re.compile(r"^(?:static )?(?:\w+_NOINLINE )?void (\w+)\([^;]*?\)\n\{\n(.*?)^\}$", re.MULTILINE | re.DOTALL)
     return {name: [line.strip() for line in body.splitlines() if not line.strip().startswith("double ")]
-            for name, body in pattern.findall(source)}
+            for name, body in pattern.findall(source) if not name.endswith("_sincos")}
 
 
 def bits(values: np.ndarray) -> np.ndarray:
@@ -70,7 +72,7 @@ def bits(values: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("robot_file, runtime_parameters, max_statements, max_unit_statements", [
     ("wam7", False, 40, 1500), ("wam7", True, 40, 1500), (PRISMATIC, True, 25, 300),
-    ("chain24", False, MAX_STATEMENTS, MAX_UNIT_STATEMENTS),
+    ("chain24", False, MAX_STATEMENTS // 4, MAX_UNIT_STATEMENTS),
 ], ids=["wam7", "wam7_params", "prismatic_modified_params", "chain24"])
 def test_split_c_equals_one_function_per_quantity_to_the_last_bit(robot_file, runtime_parameters, max_statements,
                                                                    max_unit_statements, tmp_path):
@@ -80,7 +82,7 @@ def test_split_c_equals_one_function_per_quantity_to_the_last_bit(robot_file, ru
     model = thesis_quantities(model) if robot_file == "chain24" else model
     whole = generate(model, tmp_path / "whole" / model.name, None)
     parts = generate(model, tmp_path / "parts" / model.name, max_statements, max_unit_statements)
-    assert f"{model.name}_mass_matrix_part1(" in (parts / f"{model.name}_dynamics.c").read_text()
+    assert f"{model.name}_inverse_dynamics_part1(" in (parts / f"{model.name}_dynamics.c").read_text()
     assert all("_part" not in text for text in sources(whole).values())
     if robot_file != "chain24":  # the units continue in further files, parts called across them
         assert len(sources(parts)) > len(sources(whole)) and f"{model.name}_dynamics_2.c" in sources(parts)
@@ -98,16 +100,19 @@ def test_split_c_equals_one_function_per_quantity_to_the_last_bit(robot_file, ru
             np.testing.assert_array_equal(bits(getattr(split_up, quantity)(*inputs, *taken)), bits(expected))
 
 
-def test_no_c_function_of_a_48_dof_chain_exceeds_the_limit_and_the_statements_are_unchanged(tmp_path):
-    """Every C function holds at most MAX_STATEMENTS statements (the values passed between
-    parts included); with the transfers and re-written literals left out, the parts of each
-    quantity hold the one-function statements, in the same order; work slots are reused."""
+def test_no_c_function_of_a_48_dof_chain_exceeds_the_limit_and_the_statements_are_unchanged(tmp_path, monkeypatch):
+    """Every C function holds at most `limit` statements (the values passed between parts
+    included); with the transfers and re-written literals left out, the parts of each quantity
+    hold the one-function statements, in the same order; work slots are reused. (M straight-line,
+    not in its base-frame form: one 88,000-statement function.)"""
+    monkeypatch.setattr(base_frame, "LOOP_FROM", {})
+    limit = 1000
     model = thesis_quantities(build_model(load(chain(48, tmp_path))))
     whole = c_functions((generate(model, tmp_path / "whole", None) / "chain48_dynamics.c").read_text())
-    source = (generate(model, tmp_path / "parts", MAX_STATEMENTS) / "chain48_dynamics.c").read_text()
+    source = (generate(model, tmp_path / "parts", limit) / "chain48_dynamics.c").read_text()
     functions = c_functions(source)
-    assert max(map(len, functions.values())) <= MAX_STATEMENTS
-    assert max(map(len, whole.values())) > 20 * MAX_STATEMENTS
+    assert max(map(len, functions.values())) <= limit
+    assert max(map(len, whole.values())) > 20 * limit
     for quantity in QUANTITIES:
         name = f"chain48_{quantity}"
         parts = [re.fullmatch(rf"({name}_part\d+)\((?:\w+, )*\w+\);", call).group(1) for call in functions[name]]
@@ -157,9 +162,9 @@ def test_every_unit_but_the_last_of_a_group_is_filled_to_the_limit_and_the_parts
 
 
 def test_the_shipped_robots_keep_one_c_function_per_quantity():
-    """The thesis' four quantities of every shipped robot stay one C function each, in
-    NAME_dynamics.c; the Coriolis matrix and the regressors of the 6- and 7-DOF arms
-    (2,000-4,000 statements) come in parts, each in a unit of its own."""
+    """Every function of every shipped robot is one C function (none exceeds MAX_STATEMENTS):
+    the thesis' quantities in NAME_dynamics.c, the Coriolis matrix and the regressors each in
+    a unit of its own."""
     for manifest in sorted((REPOSITORY / "generated").glob("*/manifest.json")):
         folder, name = manifest.parent, manifest.parent.name
         functions = json.loads(manifest.read_text())["functions"]
@@ -167,9 +172,8 @@ def test_the_shipped_robots_keep_one_c_function_per_quantity():
         assert list(texts) == [f"{name}_dynamics.c"] + [f"{name}_{q}.c" for q in TERMS if q in functions and q != "friction"]
         core = c_functions(texts[f"{name}_dynamics.c"])
         assert all(f"{name}_{quantity}" in core for quantity in QUANTITIES), folder
-        assert all("_part" not in part for part in core)
         names = [function for text in texts.values() for function in c_functions(text)]
-        assert sorted(function for function in names if "_part" not in function) == sorted(f"{name}_{q}" for q in functions)
+        assert sorted(names) == sorted(f"{name}_{q}" for q in functions)
 
 
 def test_a_value_used_by_several_later_parts_is_stored_once_and_loaded_where_read():

@@ -10,6 +10,7 @@ import casadi as ca
 import jinja2
 
 import gen
+from gen.emit import loops
 from gen.emit.instructions import COSINE, SINE, translate
 from gen.drives import drive_kinds
 from gen.emit.split import WORK, split
@@ -30,7 +31,7 @@ def _templates_dir() -> Path:
 
 TEMPLATES_DIR = _templates_dir()
 DECLARATIONS_PER_LINE = 12
-MAX_STATEMENTS = 1000  # per emitted C function, transfers included (gen.emit.split)
+MAX_STATEMENTS = 4000  # per emitted C function, transfers included (gen.emit.split)
 SUMMARIES = {
     "mass_matrix": "M(q): joint-space inertia matrix, symmetric positive definite (thesis eq. 20).",
     "coriolis": "V(q, qd): Coriolis and centripetal torques, gravity excluded (thesis eq. 21, errata form).",
@@ -84,7 +85,9 @@ class CFunction:
     """One emitted public C function: its prototype, documentation, the inputs it never reads
     (cast to void, or -Wextra rejects the unused parameter) and its body, either one part (the
     statements inline) or several static parts called in order, which pass values through a
-    `work` array of work_size doubles; `prologue`: the trig prologue (gen.emit.trig), run first."""
+    `work` array of work_size doubles; `prologue`: the trig prologue (gen.emit.trig), run first;
+    a base-frame form (gen.base_frame) declares its factor arrays (`locals`), which the
+    statements fill, and combines them in the `epilogue` loop (gen.emit.loops)."""
 
     name: str
     summary: str
@@ -94,6 +97,8 @@ class CFunction:
     work_size: int
     unused_inputs: tuple[str, ...]
     prologue: tuple[str, ...] = ()
+    locals: tuple[str, ...] = ()
+    epilogue: tuple[str, ...] = ()
 
 
 def c_parameters(function: ca.Function) -> list[dict]:
@@ -127,20 +132,28 @@ def signature(function: ca.Function, name: str | None = None, real: str = "doubl
 
 
 def c_function(prefix: str, name: str, function: ca.Function, summary: str, operations: str,
-               max_statements: int | None, precision: str = "double") -> CFunction:
+               max_statements: int | None, precision: str = "double", factors: ca.Function | None = None,
+               quantity: str = "") -> CFunction:
     """Translate `function` (gen.emit.instructions) in `precision` as the C function `name`, cut
-    into parts of at most max_statements statements each (gen.emit.split; None: never cut)."""
+    into parts of at most max_statements statements each (gen.emit.split; None: never cut); with
+    `factors`, `quantity`'s base-frame form: the factors translated, then the loop."""
     real = "float" if precision == "float" else "double"
-    translation = translate(function, precision)
+    computed = function if factors is None else factors
+    translation = translate(computed, precision)
     parts, work_size = split(translation.statements, max_statements)
     used = {array for part in parts for array in part.arrays} | {array for array, _ in translation.angles}
     unused = tuple(arg for arg in function.name_in() if arg not in used)
     whole = signature(function, name, real)
     trig = tuple(prologue(prefix, translation.angles, real))
+    local, epilogue = (), ()
+    if factors is not None:
+        sizes = [factors.sparsity_out(k).numel() for k in range(factors.n_out())]
+        local = tuple(f"{real} {array}[{size}];" for array, size in zip(factors.name_out(), sizes) if size)
+        epilogue = tuple(loop_lines(quantity, function, factors, real))
     if len(parts) == 1:
         emitted = [CPart(name, whole, "", parts[0].registers, parts[0].statements, real)]
-        return CFunction(name, summary, whole, operations, tuple(emitted), 0, unused, trig)
-    declarations = (dict(parameters(function, real)) | {SINE: f"const {real} *{SINE}", COSINE: f"const {real} *{COSINE}"}
+        return CFunction(name, summary, whole, operations, tuple(emitted), 0, unused, trig, local, epilogue)
+    declarations = (dict(parameters(computed, real)) | {SINE: f"const {real} *{SINE}", COSINE: f"const {real} *{COSINE}"}
                     | {WORK: f"{real} *{WORK}"})
     order = list(declarations)
     emitted = []
@@ -151,7 +164,22 @@ def c_function(prefix: str, name: str, function: ca.Function, summary: str, oper
             part_name, f"void {part_name}({', '.join(declarations[a] for a in arrays)})",
             f"{part_name}({', '.join(arrays)});", part.registers, part.statements, real,
         ))
-    return CFunction(name, summary, whole, operations, tuple(emitted), work_size, unused, trig)
+    return CFunction(name, summary, whole, operations, tuple(emitted), work_size, unused, trig, local, epilogue)
+
+
+def loop_lines(quantity: str, function: ca.Function, factors: ca.Function, real: str) -> list[str]:
+    """The loop (gen.emit.loops) that makes `function`'s output of its base-frame `factors`."""
+    (output,) = function.name_out()
+    n = function.size_out(0)[0]
+    if quantity == "mass_matrix":
+        return loops.mass_matrix(n, output, "D" in factors.name_out())
+    if quantity == "coriolis_matrix":
+        return loops.coriolis_matrix(n, output, real)
+    if quantity == "regressor":
+        return loops.regressor(n, output, factors.size_out(factors.name_out().index("Yd"))[1],
+                               "0.0f" if real == "float" else "0.0")
+    raise ValueError(f"{quantity}: no base-frame form")
+
 
 
 def describe_operations(counts: dict[str, int]) -> str:
@@ -181,6 +209,13 @@ def _environment() -> jinja2.Environment:
     )
 
 
+def sincos_source(prefix: str, real: str = "double") -> str:
+    """The C of PREFIX_sincos (templates/sincos.c.j2), which a trig prologue calls
+    (gen.emit.trig; it needs <math.h>, and for double <stdint.h> and <string.h>)."""
+    return _environment().get_template("sincos.c.j2").render(
+        prefix=prefix, real=real, lanes=LANES, reduction_limit=repr(REDUCTION_LIMIT))
+
+
 def render(
     prefix: str,
     model: SymbolicModel,
@@ -198,7 +233,8 @@ def render(
     friction = "friction" in model.functions
     emitted = {
         quantity: c_function(prefix, f"{prefix}_{quantity}", function, summary(quantity, model.drives, friction),
-                             describe_operations(operations[quantity]), max_statements, precision)
+                             describe_operations(operations[quantity]), max_statements, precision,
+                             model.factors.get(quantity), quantity)
         for quantity, function in model.functions.items()
     }
     sources = units(prefix, emitted, max_unit_statements)

@@ -14,6 +14,7 @@ where the graph first needs them but all together, once per call, before the fir
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, replace
 
@@ -146,6 +147,8 @@ def translate(function: ca.Function, precision: str = "double") -> Translation:
     trig = angles(function)
     slots = {angle: slot for slot, angle in enumerate(trig)}
     holds: dict[int, tuple[str, int]] = {}  # register -> the input element it holds
+    zero_registers: set[int] = set()  # registers holding the literal +0.0
+    zeros: list[set[int]] = [set() for _ in outputs]  # offsets of each output that are +0.0
     statements: list[Statement] = []
     for k in range(function.n_instructions()):
         op = function.instruction_id(k)
@@ -154,6 +157,7 @@ def translate(function: ca.Function, precision: str = "double") -> Translation:
         held = holds.get(args[0]) if op in TRIGONOMETRIC else None
         if op != ca.OP_OUTPUT:
             holds.pop(result, None)
+            zero_registers.discard(result)
         if held is not None:
             array = TRIGONOMETRIC[op]
             statements.append(Statement(f"w{result} = {array}[{slots[held]}];", writes=result, array=array))
@@ -162,11 +166,17 @@ def translate(function: ca.Function, precision: str = "double") -> Translation:
             text = f"w{result} = {inputs[args[0]]}[{args[1]}];"
             statements.append(Statement(text, writes=result, array=inputs[args[0]]))
         elif op == ca.OP_OUTPUT:
-            text = f"{outputs[result]}[{offsets[result][function.instruction_output(k)[1]]}] = w{args[0]};"
+            offset = offsets[result][function.instruction_output(k)[1]]
+            if args[0] in zero_registers:
+                zeros[result].add(offset)
+                continue
+            text = f"{outputs[result]}[{offset}] = w{args[0]};"
             statements.append(Statement(text, reads=(args[0],), array=outputs[result]))
         elif op == ca.OP_CONST:
-            text = f"w{result} = {c_literal(function.instruction_constant(k))};"
-            statements.append(Statement(text, writes=result, constant=True))
+            value = function.instruction_constant(k)
+            statements.append(Statement(f"w{result} = {c_literal(value)};", writes=result, constant=True))
+            if value == 0.0 and math.copysign(1.0, value) > 0.0:
+                zero_registers.add(result)
         elif op in UNARY:
             text = f"w{result} = " + UNARY[op].format(f"w{args[0]}") + ";"
             statements.append(Statement(text, reads=(args[0],), writes=result))
@@ -178,8 +188,29 @@ def translate(function: ca.Function, precision: str = "double") -> Translation:
             raise UnsupportedOperation(f"{function.name()}: instruction {k}: operation {name!r} has no C translation")
     for k, name in enumerate(outputs):
         structural = set(offsets[k])
-        statements.extend(Statement(f"{name}[{i}] = 0.0;", array=name)
-                          for i in range(function.sparsity_out(k).numel()) if i not in structural)
+        zeros[k] |= {i for i in range(function.sparsity_out(k).numel()) if i not in structural}
+        statements.extend(Statement(f"{name}[{i}] = 0.0;", array=name) for i in sorted(zeros[k]))
+    statements = _without_unread_loads(statements)
     if precision == "float":
         statements = [replace(statement, text=single_precision(statement.text)) for statement in statements]
     return Translation(tuple(statements), trig)
+
+
+def _without_unread_loads(statements: list[Statement]) -> list[Statement]:
+    """The statements without the loads (of a literal, an input or a trig value) that no
+    statement reads: a zero only the outputs' zero entries took (now written as literals), a
+    joint angle only its sine and cosine took (now the prologue's)."""
+    unread: set[int] = set()
+    pending: dict[int, int] = {}  # register -> index of the load it holds, unread so far
+    for index, statement in enumerate(statements):
+        for register in statement.reads:
+            pending.pop(register, None)
+        if statement.writes is not None:
+            overwritten = pending.pop(statement.writes, None)
+            if overwritten is not None:
+                unread.add(overwritten)
+            if not statement.reads:
+                pending[statement.writes] = index
+    unread |= set(pending.values())
+    return [statement for index, statement in enumerate(statements) if index not in unread]
+
