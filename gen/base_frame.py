@@ -34,9 +34,10 @@ import casadi as ca
 from gen.recursive import (ZERO, Force, Inertia, JointState, Motion, Vec, _axis_force, add, composite_inertias,
                            coriolis_forces, cross, link_wrenches)
 
-LOOP_FROM = {"mass_matrix": 16, "coriolis_matrix": 16, "regressor": 16}
-"""The smallest DOF at which each term is emitted in its base-frame form (by measurement:
-`python -m gen.bench`, README Performance); below it the straight-line recursive form is faster."""
+LOOP_FROM = {"mass_matrix": 20, "coriolis_matrix": 16, "regressor": 10}
+"""The smallest DOF at which each term is emitted in its base-frame form, by measurement
+(`python -m gen.bench --crossover`, README Performance): below it the straight-line recursive
+form executes fewer instructions."""
 
 
 def looped(quantity: str, ndof: int) -> bool:

@@ -85,7 +85,8 @@ class Harness:
     states: Path
     model_source: str
     parameters: Path
-    peer: bool = False  # Pinocchio's generated code linked in (side "peer", gen.bench_peer)
+    peer: dict[str, dict[str, int]] | None = None
+    """With Pinocchio's generated code linked in (side "peer", gen.bench_peer): its operation counts."""
 
 
 def write_states(path: Path, ndof: int, count: int, seed: int) -> None:
@@ -115,7 +116,7 @@ def link_harness(model: SymbolicModel, generated: Path, pin_object: Path | None,
     robot, name = model.robot, model.name
     folder = generated.parent
     model_text, source = folder / "pinocchio_model.txt", "none"
-    peer_objects = []
+    peer_objects, peer_counts = [], None
     if pin_object is not None:
         from gen.bench_models import pinocchio_model
 
@@ -126,7 +127,8 @@ def link_harness(model: SymbolicModel, generated: Path, pin_object: Path | None,
         if peer_generator is not None:
             from gen.bench_peer import peer_object
 
-            peer_objects.append(str(peer_object(peer_generator, model_text, folder)))
+            compiled, peer_counts = peer_object(peer_generator, model_text, folder)
+            peer_objects.append(str(compiled))
     states_path, parameters_path = folder / "states.bin", folder / "parameters.bin"
     write_states(states_path, robot.ndof, states, seed=sum(map(ord, robot.name)))
     base = model.base
@@ -149,7 +151,7 @@ def link_harness(model: SymbolicModel, generated: Path, pin_object: Path | None,
         link[1:1] = [str(pin_object)]
         link += [f"-L{lib}", f"-Wl,-rpath,{lib}", "-lboost_serialization"]
     _run(link)
-    return Harness(robot, executable, model_text, states_path, source, parameters_path, bool(peer_objects)), compilations
+    return Harness(robot, executable, model_text, states_path, source, parameters_path, peer_counts), compilations
 
 
 def unit_commands(generated: Path, flags: list[str]) -> dict[str, list[str]]:
@@ -291,6 +293,7 @@ class Row:
     timings: dict[str, Timing]
     instructions: dict[str, float]
     default: bool = True  # the robot's default folder, which the targets are for
+    peer_counts: dict[str, int] | None = None  # the peer's operation counts of this function
 
     def ratio(self, side: str, instructions: bool) -> float:
         """ours / side, of instructions or of wall time (nan without that side)."""
@@ -360,10 +363,10 @@ def run_time_table(args: argparse.Namespace) -> None:
                     check_before_timing(harness, model.name)
                 for quantity in quantities:
                     sides = ["ours"] + ([] if pin_object is None or quantity == "base_regressor" else ["pinocchio"])
-                    sides += ["peer"] if harness.peer and quantity != "base_regressor" else []
+                    sides += ["peer"] if harness.peer is not None and quantity != "base_regressor" else []
                     timings, instructions = time_sides(harness, quantity, sides, args, Path(scratch))
                     rows.append(Row(model.name, quantity, count_operations(model.functions[quantity]), timings,
-                                    instructions, index == 0))
+                                    instructions, index == 0, (harness.peer or {}).get(quantity)))
     print_time_table(rows, args)
 
 
@@ -385,6 +388,14 @@ def print_time_table(rows: list["Row"], args: argparse.Namespace) -> None:
               f"{row.ratio('pinocchio', False):6.2f} {row.ratio('pinocchio', True):6.2f} "
               f"{row.ratio('peer', False):6.2f} {row.ratio('peer', True):6.2f}"
               + (f"  ({'; '.join(missed)})" if missed else ""))
+    counted = [row for row in rows if row.peer_counts]
+    if counted:
+        print(f"\n{'robot':{width}} {'function':17} {'ours mul/add':>13} {'peer mul/add':>13} {'ratio':>6}   "
+              f"(operations after CSE; sin and cos, one each per joint, left out)")
+        for row in counted:
+            ours, peer = row.counts["mul"] + row.counts["add"], row.peer_counts["mul"] + row.peer_counts["add"]
+            print(f"{row.model:{width}} {row.quantity:17} {row.counts['mul']:>6}/{row.counts['add']:<6} "
+                  f"{row.peer_counts['mul']:>6}/{row.peer_counts['add']:<6} {ours / peer:6.2f}")
     print(f"\nns: wall time, best of {args.repeats} runs of {args.calls} calls over {args.states} random states; "
           f"instr: callgrind instructions per call, {args.valgrind_calls} calls; t/ and i/: ours / theirs of time "
           f"and of instructions. Pin.: Pinocchio's library (bias: nonLinearEffects, coriolis: nonLinearEffects "
@@ -423,6 +434,43 @@ def run_large_table(args: argparse.Namespace) -> None:
               f"{instructions.get('ours', nan) / instructions.get('pinocchio', nan):6.2f}{flag}")
     print(f"\nCPU ns: this thread's CPU time per call (CLOCK_THREAD_CPUTIME_ID), ns: wall time, each the best of "
           f"{args.repeats} runs of {args.calls} calls; target: M's CPU time <= {LARGE_TARGET} of Pinocchio's crba")
+
+
+def run_crossover_table(args: argparse.Namespace) -> None:
+    """Print, for random chains of --crossover-ndof DOF, M, C and Y in their straight-line and
+    their base-frame forms (gen.base_frame): callgrind instructions and CPU ns per call, and the
+    form gen.base_frame.LOOP_FROM chooses."""
+    from gen import base_frame
+
+    forms = {"straight": {}, "base frame": {quantity: 1 for quantity in base_frame.LOOP_FROM}}
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="gen-bench-crossover-") as scratch:
+        for ndof in args.crossover_ndof:
+            robot = random_robot(ndof, Path(scratch))
+            measured: dict[str, dict[str, tuple[float, Timing]]] = {}
+            for form, thresholds in forms.items():
+                chosen = base_frame.LOOP_FROM
+                base_frame.LOOP_FROM = thresholds
+                try:
+                    model = build_model(robot)
+                finally:
+                    base_frame.LOOP_FROM = chosen
+                folder = Path(scratch) / f"{robot.name}-{form.replace(' ', '-')}"
+                harness = build_harness(model, folder, None, args.states)
+                for quantity in base_frame.LOOP_FROM:
+                    timings, instructions = time_sides(harness, quantity, ["ours"], args, folder)
+                    measured.setdefault(quantity, {})[form] = (instructions.get("ours", float("nan")), timings["ours"])
+            for quantity, by_form in measured.items():
+                rows.append((ndof, quantity, by_form, "base frame" if base_frame.looped(quantity, ndof) else "straight"))
+    print(f"\n{'N':>3} {'function':17} {'straight instr':>14} {'base-frame instr':>16} {'straight CPU ns':>15} "
+          f"{'base-frame CPU ns':>17}  emitted")
+    for ndof, quantity, by_form, chosen in rows:
+        (straight, straight_time), (looped, looped_time) = by_form["straight"], by_form["base frame"]
+        print(f"{ndof:>3} {quantity:17} {straight:14.0f} {looped:16.0f} {straight_time.cpu:15.0f} {looped_time.cpu:17.0f}"
+              f"  {chosen}")
+    print(f"\nrandom chains (gen.bench_models.random_robot_file); instr: callgrind, {args.valgrind_calls} calls; "
+          f"CPU ns: best of {args.repeats} runs of {args.calls} calls; emitted: the form gen.base_frame.LOOP_FROM "
+          f"chooses at that size")
 
 
 def run_generation_table(args: argparse.Namespace) -> None:
@@ -525,6 +573,11 @@ def parser() -> argparse.ArgumentParser:
     result.add_argument("--skip-peer", action="store_true",
                         help="no Pinocchio-generated code (its generator takes minutes to compile once)")
     result.add_argument("--skip-large", action="store_true", help="no table of M on large random chains")
+    result.add_argument("--crossover", action="store_true",
+                        help="also time M, C and Y of random chains in both forms, straight-line and base-frame "
+                             "(the measurement gen.base_frame.LOOP_FROM comes from)")
+    result.add_argument("--crossover-ndof", type=int, nargs="+", default=[7, 9, 12, 16, 20, 24], metavar="N",
+                        help="chains of the crossover table (default %(default)s)")
     result.add_argument("--large-ndof", type=int, nargs="+", default=[48], metavar="N",
                         help="random chains of the large-chain table (default %(default)s)")
     result.add_argument("--no-variants", dest="variants", action="store_false",
@@ -571,6 +624,8 @@ def main(argv: list[str] | None = None) -> int:
             run_time_table(args)
         if not args.skip_large:
             run_large_table(args)
+        if args.crossover:
+            run_crossover_table(args)
         if not args.skip_python:
             run_python_table(args)
     except CacheError as error:

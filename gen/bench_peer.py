@@ -12,6 +12,7 @@ headers and CasADi, minutes to compile) is built once and cached like Pinocchio'
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from gen.bench_build import OPTIMISATION, cached_build, pinocchio_flags, pinocchio_prefix, run
@@ -35,10 +36,29 @@ def peer_generator(build_dir: Path) -> Path:
                         link)
 
 
-def peer_object(generator: Path, model_text: Path, folder: Path) -> Path:
+def peer_object(generator: Path, model_text: Path, folder: Path) -> tuple[Path, dict[str, dict[str, int]]]:
     """Generate the peer's C of one Pinocchio model (saved with Model.saveToText) into
-    folder/peer.c and compile it like the project's C; the object file."""
+    folder/peer.c and compile it like the project's C; the object file and the operation counts
+    of its functions (`peer_operations`)."""
     source, target = folder / "peer.c", folder / "peer.o"
     run([generator, model_text, source])
     run(["cc", "-std=c99", *OPTIMISATION, "-c", source, "-o", target])
-    return target
+    return target, peer_operations(source.read_text())
+
+
+_OPERATION = re.compile(r"=\(a\d+([*+/-])a\d+\);|=\((-)a\d+\);|=\((2\.)\*a\d+\);|=(casadi_sq|sin|cos)\(")
+_CATEGORY = {"*": "mul", "+": "add", "-": "add", "/": "div", "-a": "neg", "2.": "add", "casadi_sq": "mul",
+             "sin": "sin", "cos": "cos"}
+
+
+def peer_operations(source: str) -> dict[str, dict[str, int]]:
+    """The operation counts of each peer_QUANTITY of the peer's C, in gen.opcount's convention,
+    read off CasADi's code generator output (one operation per statement: `a3=(a1*a2);`,
+    `a4=(-a3);`, `a5=(2.*a4);`, `a6=casadi_sq(a5);`, `a7=sin(a6);`)."""
+    counts = {}
+    for name, body in re.findall(r"/\* peer_(\w+):\(.*?\*/\n(static int casadi_f\d+\(.*?\n})", source, re.DOTALL):
+        found = dict.fromkeys(("mul", "add", "neg", "div", "sin", "cos"), 0)
+        for binary, negation, twice, call in _OPERATION.findall(body):
+            found[_CATEGORY[binary or ("-a" if negation else "") or twice or call]] += 1
+        counts[name] = found
+    return counts

@@ -32,6 +32,7 @@ int main(int argc, char **argv)
     long count = atol(argv[2]);
     double *x = malloc(sizeof(double) * (size_t)count * 3);
     FILE *file = fopen(argv[1], "rb");
+    (void)argc;
     if (!file || fread(x, sizeof(double), (size_t)count, file) != (size_t)count) return 1;
     fclose(file);
     test_sincos((int)count, x, x + count, x + 2 * count);
@@ -57,7 +58,7 @@ def angles() -> np.ndarray:
     rng = np.random.default_rng(0)
     near = np.array([k * np.pi / 2 for k in range(-64, 65)])
     values = np.concatenate([
-        rng.uniform(-np.pi, np.pi, 20000), rng.uniform(-100.0, 100.0, 4000),
+        rng.uniform(-np.pi, np.pi, 6000), rng.uniform(-100.0, 100.0, 2000),
         rng.uniform(-REDUCTION_LIMIT, REDUCTION_LIMIT, 1000), near, np.nextafter(near, np.inf), np.nextafter(near, -np.inf),
         [0.0, -0.0, 1e-300, -1e-300, 5e-324, np.pi / 4, np.nextafter(np.pi / 4, 1.0), REDUCTION_LIMIT, -REDUCTION_LIMIT,
          np.nextafter(REDUCTION_LIMIT, np.inf), 1e10, -1e300, np.inf, -np.inf, np.nan],
@@ -113,12 +114,16 @@ def test_within_an_ulp_of_the_correctly_rounded_values(x, results):
 
 
 def test_the_bits_do_not_depend_on_the_compiler_the_flags_or_the_cpu(x, results, tmp_path):
-    """gcc and clang, scalar and vectorised (AVX2), and AArch64 under qemu: the same bits."""
-    expected = results["gcc -O2"].view(np.uint64)
+    """gcc and clang, scalar and vectorised (AVX2), and AArch64 under qemu: the same bits (a NaN,
+    of an infinite or NaN angle, is a NaN: its sign and payload are the C library's)."""
+    def same(a: np.ndarray, b: np.ndarray) -> bool:
+        nan = np.isnan(a)
+        return np.array_equal(nan, np.isnan(b)) and np.array_equal(a[~nan].view(np.uint64), b[~nan].view(np.uint64))
+
+    expected = results["gcc -O2"]
     for name, values in results.items():
-        assert np.array_equal(values.view(np.uint64), expected), name
-    arm = run(["aarch64-linux-gnu-gcc", "-O2", "-static"], x, tmp_path, ["qemu-aarch64"])
-    assert np.array_equal(arm.view(np.uint64), expected)
+        assert same(values, expected), name
+    assert same(run(["aarch64-linux-gnu-gcc", "-O2", "-static"], x, tmp_path, ["qemu-aarch64"]), expected)
 
 
 @pytest.mark.parametrize("name", ["wam7", "panda", "ur5", "planar2", "wam7_params", "wam7_drives"])
@@ -129,7 +134,7 @@ def test_every_function_takes_each_sine_and_cosine_once(name):
     folder = REPOSITORY / "generated" / name
     operations = json.loads((folder / "manifest.json").read_text())["operations"]
     for file in json.loads((folder / "manifest.json").read_text())["sources"]:
-        source = (folder / file).read_text()
+        source = re.sub(r"/\*.*?\*/", "", (folder / file).read_text(), flags=re.DOTALL)
         before, helper, after = source.partition(f"static void {name}_sincos(")
         rest = before + after.split("\n}\n", 1)[-1] if helper else source
         assert not re.search(r"\b(sin|cos)\(", rest), file

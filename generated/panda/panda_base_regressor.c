@@ -6,56 +6,83 @@
 #include "panda_dynamics.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
 
-/* A function of more than 1000 statements is emitted as parts of at most that
- * many, called in order; a value one part computes and a later one reads passes through the
- * caller's work array (on its stack). Compilers optimise such parts in time linear in the code's
- * size; inlined back into one function, they would not. */
-#if defined(__GNUC__)
-#define PANDA_NOINLINE __attribute__((noinline))
-#elif defined(_MSC_VER)
-#define PANDA_NOINLINE __declspec(noinline)
-#else
-#define PANDA_NOINLINE
-#endif
+/* sine[i] = sin(angle[i]) and cosine[i] = cos(angle[i]) for i < count (a multiple of 4): the
+ * joints' sines and cosines, once per call, in one branch-free loop that compilers vectorise;
+ * every lane runs the same IEEE operations, so the bits do not depend on the CPU. x = k pi/2 + r
+ * (pi/2 in three parts, Cody-Waite), fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4],
+ * placed by k mod 4; |x| > 100000.0, infinities and NaN: the C library (gen/emit/trig.py). */
+static void panda_sincos(int count, const double *angle, double *sine, double *cosine)
+{
+    int i;
+    double outside = 0.0;
+    for (i = 0; i < count; ++i) {
+        double x = angle[i], shifted = x * 0x1.45f306dc9c883p-1 + 0x1.8p52, k = shifted - 0x1.8p52;
+        double a = x - k * 0x1.921fb54400000p+0, t = k * 0x1.0b4611a600000p-34, r = a - t, y, z, v, s, c, u;
+        uint64_t quadrant, swap, s_bits, c_bits;
+        t = k * 0x1.3198a2e037073p-69 - ((a - r) - t);
+        a = r - t;
+        y = (r - a) - t; /* r + y = x - k pi/2 */
+        r = a;
+        z = r * r;
+        v = z * r;
+        s = r - ((z * (0.5 * y - v * (0x1.111111110f8a6p-7 + z * (-0x1.a01a019c161d5p-13 + z * (0x1.71de357b1fe7dp-19
+            + z * (-0x1.ae5e68a2b9cebp-26 + z * 0x1.5d93a5acfd57cp-33))))) - y) - v * -0x1.5555555555549p-3);
+        u = 1.0 - 0.5 * z;
+        c = u + (((1.0 - u) - 0.5 * z) + (z * z * (0x1.555555555554cp-5 + z * (-0x1.6c16c16c15177p-10
+            + z * (0x1.a01a019cb1590p-16 + z * (-0x1.27e4f809c52adp-22 + z * (0x1.1ee9ebdb4b1c4p-29
+            + z * -0x1.8fae9be8838d4p-37))))) - r * y));
+        memcpy(&quadrant, &shifted, sizeof quadrant); /* its low bits are k's */
+        memcpy(&s_bits, &s, sizeof s_bits);
+        memcpy(&c_bits, &c, sizeof c_bits);
+        swap = (s_bits ^ c_bits) & ((uint64_t)0 - (quadrant & 1u));
+        s_bits ^= swap ^ ((quadrant & 2u) << 62);
+        c_bits ^= swap ^ (((quadrant + 1u) & 2u) << 62);
+        memcpy(&sine[i], &s_bits, sizeof s_bits);
+        memcpy(&cosine[i], &c_bits, sizeof c_bits);
+        outside += fabs(x) <= 100000.0 ? 0.0 : 1.0;
+    }
+    if (outside != 0.0) {
+        for (i = 0; i < count; ++i) {
+            if (!(fabs(angle[i]) <= 100000.0)) {
+                sine[i] = sin(angle[i]);
+                cosine[i] = cos(angle[i]);
+            }
+        }
+    }
+}
 
-/* panda_base_regressor, part 1 of 2. */
-static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const double *qd, const double *qdd, double *Yb, double *work)
+/* Yb(q, qd, qdd): tau = Yb beta, beta = the base parameters.
+ * Operations: 568 add, 6 cos, 865 mul, 19 neg, 6 sin */
+void panda_base_regressor(const double *q, const double *qd, const double *qdd, double *Yb)
 {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
-    double w36, w37, w38, w39, w40, w41, w42, w43;
+    double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
+    double w48, w49, w50, w51, w52, w53, w54;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[1];
+    angle[1] = q[2];
+    angle[2] = q[3];
+    angle[3] = q[4];
+    angle[4] = q[5];
+    angle[5] = q[6];
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    panda_sincos(8, angle, sine, cosine);
     w0 = qdd[0];
     Yb[0] = w0;
-    w1 = 0.0;
-    Yb[43] = w1;
-    Yb[86] = w1;
-    Yb[129] = w1;
-    Yb[172] = w1;
-    Yb[215] = w1;
-    Yb[258] = w1;
-    Yb[1] = w1;
     w2 = -9.81;
-    w3 = q[1];
-    w4 = cos(w3);
+    w4 = cosine[0];
     w5 = w2 * w4;
     Yb[44] = w5;
-    Yb[87] = w1;
-    Yb[130] = w1;
-    Yb[173] = w1;
-    Yb[216] = w1;
-    Yb[259] = w1;
-    Yb[2] = w1;
-    w3 = sin(w3);
+    w3 = sine[0];
     w2 = w2 * w3;
     w6 = -w2;
     Yb[45] = w6;
-    Yb[88] = w1;
-    Yb[131] = w1;
-    Yb[174] = w1;
-    Yb[217] = w1;
-    Yb[260] = w1;
     w6 = qd[0];
     w7 = w3 * w6;
     w8 = qd[1];
@@ -71,11 +98,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w10 = w7 * w6;
     w14 = -w10;
     Yb[46] = w14;
-    Yb[89] = w1;
-    Yb[132] = w1;
-    Yb[175] = w1;
-    Yb[218] = w1;
-    Yb[261] = w1;
     w14 = w6 * w9;
     w15 = w13 * w4;
     w14 = w14 + w15;
@@ -92,11 +114,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w0 = w6 * w6;
     w0 = w14 - w0;
     Yb[47] = w0;
-    Yb[90] = w1;
-    Yb[133] = w1;
-    Yb[176] = w1;
-    Yb[219] = w1;
-    Yb[262] = w1;
     w9 = w8 * w9;
     w0 = w6 * w3;
     w17 = w7 * w4;
@@ -110,11 +127,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     Yb[5] = w9;
     w11 = -w11;
     Yb[48] = w11;
-    Yb[91] = w1;
-    Yb[134] = w1;
-    Yb[177] = w1;
-    Yb[220] = w1;
-    Yb[263] = w1;
     w15 = w8 * w15;
     w11 = w17 * w4;
     w15 = w15 - w11;
@@ -124,23 +136,12 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w15 = w8 * w7;
     w15 = w16 - w15;
     Yb[49] = w15;
-    Yb[92] = w1;
-    Yb[135] = w1;
-    Yb[178] = w1;
-    Yb[221] = w1;
-    Yb[264] = w1;
     w0 = w8 * w0;
     Yb[7] = w0;
     Yb[50] = w17;
-    Yb[93] = w1;
-    Yb[136] = w1;
-    Yb[179] = w1;
-    Yb[222] = w1;
-    Yb[265] = w1;
-    w0 = q[2];
-    w15 = cos(w0);
+    w15 = cosine[1];
     w11 = w15 * w8;
-    w0 = sin(w0);
+    w0 = sine[1];
     w9 = w0 * w7;
     w11 = w11 + w9;
     w9 = w11 * w11;
@@ -191,10 +192,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     Yb[51] = w24;
     w24 = -w25;
     Yb[94] = w24;
-    Yb[137] = w1;
-    Yb[180] = w1;
-    Yb[223] = w1;
-    Yb[266] = w1;
     w24 = w26 * w26;
     w19 = w24 + w19;
     w10 = w19 * w22;
@@ -218,10 +215,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     Yb[52] = w12;
     w12 = -w2;
     Yb[95] = w12;
-    Yb[138] = w1;
-    Yb[181] = w1;
-    Yb[224] = w1;
-    Yb[267] = w1;
     w12 = w6 * w14;
     w19 = w11 * w4;
     w12 = w12 - w19;
@@ -241,10 +234,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     Yb[53] = w28;
     w7 = -w7;
     Yb[96] = w7;
-    Yb[139] = w1;
-    Yb[182] = w1;
-    Yb[225] = w1;
-    Yb[268] = w1;
     w7 = w11 * w12;
     w28 = w10 * w14;
     w7 = w7 + w28;
@@ -272,10 +261,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     Yb[54] = w7;
     w24 = w24 - w9;
     Yb[97] = w24;
-    Yb[140] = w1;
-    Yb[183] = w1;
-    Yb[226] = w1;
-    Yb[269] = w1;
     w24 = w10 * w4;
     w12 = w6 * w12;
     w24 = w24 + w12;
@@ -299,10 +284,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w19 = w6 * w11;
     w19 = w10 - w19;
     Yb[98] = w19;
-    Yb[141] = w1;
-    Yb[184] = w1;
-    Yb[227] = w1;
-    Yb[270] = w1;
     w19 = w17 * w4;
     w9 = w27 * w14;
     w19 = w19 + w9;
@@ -320,10 +301,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w19 = w6 * w26;
     w19 = w17 + w19;
     Yb[99] = w19;
-    Yb[142] = w1;
-    Yb[185] = w1;
-    Yb[228] = w1;
-    Yb[271] = w1;
     w19 = w27 * w4;
     w12 = w6 * w12;
     w19 = w19 - w12;
@@ -331,15 +308,9 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w24 = w6 * w24;
     Yb[57] = w24;
     Yb[100] = w27;
-    Yb[143] = w1;
-    Yb[186] = w1;
-    Yb[229] = w1;
-    Yb[272] = w1;
-    w24 = q[3];
-    w19 = cos(w24);
-    work[0] = w19;
+    w19 = cosine[2];
     w12 = w19 * w26;
-    w24 = sin(w24);
+    w24 = sine[2];
     w18 = w24 * w6;
     w12 = w12 + w18;
     w18 = qd[3];
@@ -392,7 +363,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w25 = w19 * w4;
     w20 = w24 * w3;
     w25 = w25 + w20;
-    work[1] = w25;
     w20 = w16 * w25;
     w13 = w13 + w20;
     Yb[15] = w13;
@@ -411,7 +381,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w17 = w5 * w15;
     w13 = w13 + w17;
     w17 = w24 * w0;
-    work[2] = w17;
     w6 = w16 * w17;
     w13 = w13 + w6;
     w13 = -w13;
@@ -422,9 +391,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w6 = w28 + w6;
     Yb[101] = w6;
     Yb[144] = w5;
-    Yb[187] = w1;
-    Yb[230] = w1;
-    Yb[273] = w1;
     w6 = w29 * w11;
     w10 = w19 * w10;
     w27 = w24 * w27;
@@ -468,9 +434,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     Yb[102] = w18;
     w18 = -w2;
     Yb[145] = w18;
-    Yb[188] = w1;
-    Yb[231] = w1;
-    Yb[274] = w1;
     w18 = w29 * w14;
     w3 = w11 * w25;
     w18 = w18 + w3;
@@ -492,9 +455,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     Yb[103] = w38;
     w30 = -w30;
     Yb[146] = w30;
-    Yb[189] = w1;
-    Yb[232] = w1;
-    Yb[275] = w1;
     w30 = w29 * w18;
     w38 = w10 * w25;
     w30 = w30 + w38;
@@ -528,9 +488,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     Yb[104] = w30;
     w27 = w27 - w35;
     Yb[147] = w27;
-    Yb[190] = w1;
-    Yb[233] = w1;
-    Yb[276] = w1;
     w18 = w11 * w18;
     w27 = w10 * w14;
     w18 = w18 - w27;
@@ -565,9 +522,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w26 = w11 * w29;
     w26 = w10 - w26;
     Yb[148] = w26;
-    Yb[191] = w1;
-    Yb[234] = w1;
-    Yb[277] = w1;
     w26 = w31 * w25;
     w35 = w9 * w14;
     w26 = w26 - w35;
@@ -593,9 +547,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w26 = w11 * w12;
     w26 = w9 + w26;
     Yb[149] = w26;
-    Yb[192] = w1;
-    Yb[235] = w1;
-    Yb[278] = w1;
     w27 = w11 * w27;
     w26 = w31 * w14;
     w27 = w27 - w26;
@@ -607,15 +558,9 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w3 = w11 * w3;
     Yb[107] = w3;
     Yb[150] = w31;
-    Yb[193] = w1;
-    Yb[236] = w1;
-    Yb[279] = w1;
-    w3 = q[4];
-    w18 = cos(w3);
-    work[3] = w18;
+    w18 = cosine[3];
     w27 = w18 * w12;
-    w3 = sin(w3);
-    work[4] = w3;
+    w3 = sine[3];
     w26 = w3 * w11;
     w27 = w27 - w26;
     w26 = qd[4];
@@ -629,7 +574,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w40 = w40 + w38;
     w39 = w13 * w14;
     w33 = w33 - w39;
-    work[5] = w33;
     w39 = w40 * w33;
     w35 = 0.384;
     w6 = w35 * w6;
@@ -642,12 +586,10 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w2 = w2 + w34;
     w34 = w3 * w2;
     w16 = w16 + w34;
-    work[6] = w16;
     w34 = w16 * w25;
     w39 = w39 - w34;
     w34 = qdd[4];
     w9 = w9 + w34;
-    work[7] = w9;
     w11 = w18 * w11;
     w12 = w3 * w12;
     w11 = w11 + w12;
@@ -662,7 +604,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w6 = w6 - w23;
     w23 = w3 * w6;
     w22 = w22 - w23;
-    work[8] = w22;
     w23 = w34 * w22;
     w39 = w39 + w23;
     w23 = w11 * w11;
@@ -671,25 +612,21 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w6 = w18 * w6;
     w37 = w3 * w37;
     w6 = w6 + w37;
-    work[9] = w6;
     w37 = w41 * w6;
     w39 = w39 - w37;
     w32 = w13 * w32;
     w36 = w35 * w36;
     w32 = w32 - w36;
     w5 = w5 + w32;
-    work[10] = w5;
     w32 = w18 * w14;
     w36 = w3 * w4;
     w32 = w32 - w36;
-    work[11] = w32;
     w36 = w5 * w32;
     w39 = w39 - w36;
     Yb[22] = w39;
     w39 = w16 * w17;
     w36 = w13 * w15;
     w20 = w20 + w36;
-    work[12] = w20;
     w36 = w40 * w20;
     w39 = w39 - w36;
     w36 = w13 * w17;
@@ -701,19 +638,16 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w8 = w8 + w37;
     w37 = w3 * w8;
     w36 = w36 - w37;
-    work[13] = w36;
     w37 = w34 * w36;
     w39 = w39 + w37;
     w8 = w18 * w8;
     w21 = w3 * w21;
     w8 = w8 + w21;
-    work[14] = w8;
     w21 = w41 * w8;
     w39 = w39 - w21;
     w21 = w18 * w15;
     w37 = w3 * w0;
     w21 = w21 - w37;
-    work[15] = w21;
     w37 = w5 * w21;
     w39 = w39 - w37;
     Yb[65] = w39;
@@ -722,27 +656,22 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w39 = w35 * w24;
     w7 = w7 - w39;
     w39 = w18 * w7;
-    work[16] = w39;
     w37 = w34 * w39;
     w42 = w16 * w19;
     w37 = w37 - w42;
     w7 = w3 * w7;
-    work[17] = w7;
     w42 = w41 * w7;
     w37 = w37 - w42;
     w42 = w3 * w24;
-    work[18] = w42;
     w43 = w5 * w42;
     w37 = w37 + w43;
     Yb[108] = w37;
     w40 = w13 * w40;
     w35 = w35 * w3;
-    work[19] = w35;
     w34 = w34 * w35;
     w40 = w40 + w34;
     w34 = -0.384;
     w34 = w34 * w18;
-    work[20] = w34;
     w41 = w41 * w34;
     w40 = w40 - w41;
     w41 = w5 * w18;
@@ -750,21 +679,17 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     Yb[151] = w40;
     w40 = -w16;
     Yb[194] = w40;
-    Yb[237] = w1;
-    Yb[280] = w1;
     w10 = w18 * w10;
     w31 = w3 * w31;
     w10 = w10 - w31;
     w26 = w11 * w26;
     w10 = w10 - w26;
-    work[21] = w10;
     w26 = w11 * w29;
     w26 = w10 - w26;
     w31 = w26 * w33;
     w2 = w18 * w2;
     w28 = w3 * w28;
     w2 = w2 - w28;
-    work[22] = w2;
     w28 = w2 * w25;
     w31 = w31 - w28;
     w28 = w27 * w27;
@@ -777,7 +702,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w14 = w3 * w14;
     w4 = w18 * w4;
     w14 = w14 + w4;
-    work[23] = w14;
     w4 = w5 * w14;
     w31 = w31 + w4;
     Yb[23] = w31;
@@ -791,12 +715,10 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w15 = w3 * w15;
     w0 = w18 * w0;
     w15 = w15 + w0;
-    work[24] = w15;
     w0 = w5 * w15;
     w31 = w31 + w0;
     Yb[66] = w31;
     w24 = w18 * w24;
-    work[25] = w24;
     w31 = w5 * w24;
     w0 = w2 * w19;
     w4 = w30 * w39;
@@ -815,8 +737,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     Yb[152] = w26;
     w26 = -w2;
     Yb[195] = w26;
-    Yb[238] = w1;
-    Yb[281] = w1;
     w26 = w11 * w25;
     w40 = w29 * w32;
     w26 = w26 + w40;
@@ -845,8 +765,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w0 = -w0;
     Yb[153] = w0;
     Yb[196] = w12;
-    Yb[239] = w1;
-    Yb[282] = w1;
     w12 = w10 * w32;
     w0 = w11 * w26;
     w12 = w12 - w0;
@@ -891,8 +809,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     Yb[154] = w41;
     w28 = w28 - w23;
     Yb[197] = w28;
-    Yb[240] = w1;
-    Yb[283] = w1;
     w28 = w10 * w25;
     w26 = w29 * w26;
     w28 = w28 + w26;
@@ -938,8 +854,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w23 = w29 * w11;
     w23 = w10 + w23;
     Yb[198] = w23;
-    Yb[241] = w1;
-    Yb[284] = w1;
     w23 = w9 * w32;
     w31 = w38 * w25;
     w23 = w23 - w31;
@@ -973,8 +887,6 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w37 = w29 * w27;
     w37 = w37 - w38;
     Yb[199] = w37;
-    Yb[242] = w1;
-    Yb[285] = w1;
     w37 = w9 * w25;
     w26 = w29 * w26;
     w37 = w37 - w26;
@@ -991,110 +903,60 @@ static PANDA_NOINLINE void panda_base_regressor_part0(const double *q, const dou
     w40 = w29 * w40;
     Yb[157] = w40;
     Yb[200] = w9;
-    Yb[243] = w1;
-    Yb[286] = w1;
-    w40 = q[5];
-    w37 = cos(w40);
-    work[26] = w37;
+    w37 = cosine[4];
     w30 = w37 * w27;
-    w40 = sin(w40);
-    work[27] = w40;
+    w40 = sine[4];
     w28 = w40 * w29;
     w30 = w30 + w28;
-    work[28] = w30;
     w29 = w37 * w29;
     w27 = w40 * w27;
     w29 = w29 - w27;
-    work[29] = w29;
     w27 = w30 * w29;
-    work[30] = w27;
     w28 = qdd[5];
     w38 = w38 + w28;
-    work[31] = w38;
     w28 = w27 + w38;
-    work[32] = w28;
     w26 = w37 * w33;
     w12 = w40 * w6;
     w26 = w26 - w12;
-    work[33] = w26;
     w12 = w28 * w26;
-    work[34] = w12;
     w23 = qd[5];
-    work[35] = w23;
     w11 = w11 + w23;
-    work[36] = w11;
     w4 = w30 * w11;
-    work[37] = w4;
-}
-
-/* panda_base_regressor, part 2 of 2. */
-static PANDA_NOINLINE void panda_base_regressor_part1(const double *q, const double *qd, const double *qdd, double *Yb, double *work)
-{
-    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
-    double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
-    double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
-    double w48, w49, w50, w51, w52, w53, w54;
-    w37 = work[26];
-    w9 = work[7];
     w0 = w37 * w9;
-    w40 = work[27];
-    w10 = work[21];
     w31 = w40 * w10;
     w0 = w0 - w31;
-    w30 = work[28];
-    w23 = work[35];
     w31 = w30 * w23;
     w0 = w0 - w31;
-    w4 = work[37];
     w4 = w4 - w0;
-    w22 = work[8];
     w31 = w4 * w22;
-    w12 = work[34];
     w12 = w12 - w31;
-    w29 = work[29];
     w31 = w29 * w29;
-    w11 = work[36];
     w41 = w11 * w11;
     w43 = w31 + w41;
-    w33 = work[5];
     w33 = w40 * w33;
-    w6 = work[9];
     w6 = w37 * w6;
     w33 = w33 + w6;
     w6 = w43 * w33;
     w12 = w12 - w6;
-    w5 = work[10];
     w6 = w37 * w5;
-    w2 = work[22];
     w44 = w40 * w2;
     w6 = w6 - w44;
-    w32 = work[11];
     w44 = w6 * w32;
     w12 = w12 - w44;
-    w25 = work[1];
     w44 = w37 * w25;
-    w14 = work[23];
     w45 = w40 * w14;
     w44 = w44 - w45;
-    w16 = work[6];
     w45 = w16 * w44;
     w12 = w12 - w45;
     Yb[29] = w12;
-    w17 = work[2];
     w12 = w37 * w17;
-    w15 = work[24];
     w45 = w40 * w15;
     w12 = w12 + w45;
     w45 = w16 * w12;
-    w36 = work[13];
     w46 = w4 * w36;
-    w20 = work[12];
     w47 = w37 * w20;
-    w8 = work[14];
     w48 = w40 * w8;
     w47 = w47 + w48;
-    w28 = work[32];
     w48 = w28 * w47;
     w46 = w46 + w48;
     w8 = w37 * w8;
@@ -1102,16 +964,12 @@ static PANDA_NOINLINE void panda_base_regressor_part1(const double *q, const dou
     w8 = w8 - w20;
     w20 = w43 * w8;
     w46 = w46 + w20;
-    w21 = work[15];
     w20 = w6 * w21;
     w46 = w46 + w20;
     w45 = w45 - w46;
     Yb[72] = w45;
-    w42 = work[18];
     w45 = w6 * w42;
-    w39 = work[16];
     w46 = w4 * w39;
-    w7 = work[17];
     w20 = w40 * w7;
     w48 = w28 * w20;
     w46 = w46 + w48;
@@ -1119,21 +977,16 @@ static PANDA_NOINLINE void panda_base_regressor_part1(const double *q, const dou
     w48 = w43 * w7;
     w46 = w46 + w48;
     w45 = w45 - w46;
-    w19 = work[0];
     w46 = w37 * w19;
-    w24 = work[25];
     w48 = w40 * w24;
     w46 = w46 - w48;
     w48 = w16 * w46;
     w45 = w45 - w48;
     Yb[115] = w45;
-    w13 = -0.0825;
     w45 = w13 * w37;
-    w34 = work[20];
     w48 = w40 * w34;
     w45 = w45 - w48;
     w48 = w28 * w45;
-    w35 = work[19];
     w49 = w4 * w35;
     w48 = w48 - w49;
     w13 = w13 * w40;
@@ -1141,10 +994,8 @@ static PANDA_NOINLINE void panda_base_regressor_part1(const double *q, const dou
     w13 = w13 + w34;
     w34 = w43 * w13;
     w48 = w48 - w34;
-    w18 = work[3];
     w34 = w6 * w18;
     w48 = w48 + w34;
-    w3 = work[4];
     w34 = w40 * w3;
     w49 = w16 * w34;
     w48 = w48 - w49;
@@ -1153,10 +1004,6 @@ static PANDA_NOINLINE void panda_base_regressor_part1(const double *q, const dou
     w48 = -w48;
     Yb[201] = w48;
     Yb[244] = w6;
-    w1 = 0.0;
-    Yb[287] = w1;
-    w27 = work[30];
-    w38 = work[31];
     w48 = w27 - w38;
     w49 = w48 * w33;
     w50 = w29 * w11;
@@ -1169,7 +1016,6 @@ static PANDA_NOINLINE void panda_base_regressor_part1(const double *q, const dou
     w23 = w50 * w22;
     w9 = w30 * w30;
     w41 = w9 + w41;
-    w26 = work[33];
     w51 = w41 * w26;
     w23 = w23 + w51;
     w49 = w49 - w23;
@@ -1225,7 +1071,6 @@ static PANDA_NOINLINE void panda_base_regressor_part1(const double *q, const dou
     Yb[202] = w48;
     w48 = -w2;
     Yb[245] = w48;
-    Yb[288] = w1;
     w48 = w29 * w32;
     w50 = w11 * w44;
     w48 = w48 + w50;
@@ -1261,7 +1106,6 @@ static PANDA_NOINLINE void panda_base_regressor_part1(const double *q, const dou
     Yb[203] = w17;
     w27 = -w27;
     Yb[246] = w27;
-    Yb[289] = w1;
     w27 = w29 * w48;
     w17 = w10 * w44;
     w27 = w27 + w17;
@@ -1317,7 +1161,6 @@ static PANDA_NOINLINE void panda_base_regressor_part1(const double *q, const dou
     Yb[204] = w27;
     w9 = w9 - w31;
     Yb[247] = w9;
-    Yb[290] = w1;
     w48 = w11 * w48;
     w9 = w10 * w32;
     w48 = w48 - w9;
@@ -1374,7 +1217,6 @@ static PANDA_NOINLINE void panda_base_regressor_part1(const double *q, const dou
     w24 = w11 * w29;
     w24 = w10 - w24;
     Yb[248] = w24;
-    Yb[291] = w1;
     w24 = w38 * w44;
     w31 = w0 * w32;
     w24 = w24 - w31;
@@ -1416,7 +1258,6 @@ static PANDA_NOINLINE void panda_base_regressor_part1(const double *q, const dou
     w24 = w11 * w30;
     w24 = w0 + w24;
     Yb[249] = w24;
-    Yb[292] = w1;
     w9 = w11 * w9;
     w24 = w38 * w32;
     w9 = w9 - w24;
@@ -1436,11 +1277,9 @@ static PANDA_NOINLINE void panda_base_regressor_part1(const double *q, const dou
     w50 = w11 * w50;
     Yb[207] = w50;
     Yb[250] = w38;
-    Yb[293] = w1;
-    w1 = q[6];
-    w50 = cos(w1);
+    w50 = cosine[5];
     w48 = w50 * w30;
-    w1 = sin(w1);
+    w1 = sine[5];
     w49 = w1 * w11;
     w48 = w48 + w49;
     w49 = qd[6];
@@ -1909,13 +1748,117 @@ static PANDA_NOINLINE void panda_base_regressor_part1(const double *q, const dou
     w29 = w29 * w14;
     Yb[257] = w29;
     Yb[300] = w23;
-}
-
-/* Yb(q, qd, qdd): tau = Yb beta, beta = the base parameters.
- * Operations: 568 add, 6 cos, 865 mul, 19 neg, 6 sin */
-void panda_base_regressor(const double *q, const double *qd, const double *qdd, double *Yb)
-{
-    double work[38]; /* values one part computes and a later one reads */
-    panda_base_regressor_part0(q, qd, qdd, Yb, work);
-    panda_base_regressor_part1(q, qd, qdd, Yb, work);
+    Yb[1] = 0.0;
+    Yb[2] = 0.0;
+    Yb[43] = 0.0;
+    Yb[86] = 0.0;
+    Yb[87] = 0.0;
+    Yb[88] = 0.0;
+    Yb[89] = 0.0;
+    Yb[90] = 0.0;
+    Yb[91] = 0.0;
+    Yb[92] = 0.0;
+    Yb[93] = 0.0;
+    Yb[129] = 0.0;
+    Yb[130] = 0.0;
+    Yb[131] = 0.0;
+    Yb[132] = 0.0;
+    Yb[133] = 0.0;
+    Yb[134] = 0.0;
+    Yb[135] = 0.0;
+    Yb[136] = 0.0;
+    Yb[137] = 0.0;
+    Yb[138] = 0.0;
+    Yb[139] = 0.0;
+    Yb[140] = 0.0;
+    Yb[141] = 0.0;
+    Yb[142] = 0.0;
+    Yb[143] = 0.0;
+    Yb[172] = 0.0;
+    Yb[173] = 0.0;
+    Yb[174] = 0.0;
+    Yb[175] = 0.0;
+    Yb[176] = 0.0;
+    Yb[177] = 0.0;
+    Yb[178] = 0.0;
+    Yb[179] = 0.0;
+    Yb[180] = 0.0;
+    Yb[181] = 0.0;
+    Yb[182] = 0.0;
+    Yb[183] = 0.0;
+    Yb[184] = 0.0;
+    Yb[185] = 0.0;
+    Yb[186] = 0.0;
+    Yb[187] = 0.0;
+    Yb[188] = 0.0;
+    Yb[189] = 0.0;
+    Yb[190] = 0.0;
+    Yb[191] = 0.0;
+    Yb[192] = 0.0;
+    Yb[193] = 0.0;
+    Yb[215] = 0.0;
+    Yb[216] = 0.0;
+    Yb[217] = 0.0;
+    Yb[218] = 0.0;
+    Yb[219] = 0.0;
+    Yb[220] = 0.0;
+    Yb[221] = 0.0;
+    Yb[222] = 0.0;
+    Yb[223] = 0.0;
+    Yb[224] = 0.0;
+    Yb[225] = 0.0;
+    Yb[226] = 0.0;
+    Yb[227] = 0.0;
+    Yb[228] = 0.0;
+    Yb[229] = 0.0;
+    Yb[230] = 0.0;
+    Yb[231] = 0.0;
+    Yb[232] = 0.0;
+    Yb[233] = 0.0;
+    Yb[234] = 0.0;
+    Yb[235] = 0.0;
+    Yb[236] = 0.0;
+    Yb[237] = 0.0;
+    Yb[238] = 0.0;
+    Yb[239] = 0.0;
+    Yb[240] = 0.0;
+    Yb[241] = 0.0;
+    Yb[242] = 0.0;
+    Yb[243] = 0.0;
+    Yb[258] = 0.0;
+    Yb[259] = 0.0;
+    Yb[260] = 0.0;
+    Yb[261] = 0.0;
+    Yb[262] = 0.0;
+    Yb[263] = 0.0;
+    Yb[264] = 0.0;
+    Yb[265] = 0.0;
+    Yb[266] = 0.0;
+    Yb[267] = 0.0;
+    Yb[268] = 0.0;
+    Yb[269] = 0.0;
+    Yb[270] = 0.0;
+    Yb[271] = 0.0;
+    Yb[272] = 0.0;
+    Yb[273] = 0.0;
+    Yb[274] = 0.0;
+    Yb[275] = 0.0;
+    Yb[276] = 0.0;
+    Yb[277] = 0.0;
+    Yb[278] = 0.0;
+    Yb[279] = 0.0;
+    Yb[280] = 0.0;
+    Yb[281] = 0.0;
+    Yb[282] = 0.0;
+    Yb[283] = 0.0;
+    Yb[284] = 0.0;
+    Yb[285] = 0.0;
+    Yb[286] = 0.0;
+    Yb[287] = 0.0;
+    Yb[288] = 0.0;
+    Yb[289] = 0.0;
+    Yb[290] = 0.0;
+    Yb[291] = 0.0;
+    Yb[292] = 0.0;
+    Yb[293] = 0.0;
 }

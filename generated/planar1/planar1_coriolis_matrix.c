@@ -11,9 +11,7 @@
  * Operations: none */
 void planar1_coriolis_matrix(const double *q, const double *qd, double *C)
 {
-    double w0;
     (void)q;
     (void)qd;
-    w0 = 0.0;
-    C[0] = w0;
+    C[0] = 0.0;
 }

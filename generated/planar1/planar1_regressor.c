@@ -6,16 +6,68 @@
 #include "planar1_dynamics.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* sine[i] = sin(angle[i]) and cosine[i] = cos(angle[i]) for i < count (a multiple of 4): the
+ * joints' sines and cosines, once per call, in one branch-free loop that compilers vectorise;
+ * every lane runs the same IEEE operations, so the bits do not depend on the CPU. x = k pi/2 + r
+ * (pi/2 in three parts, Cody-Waite), fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4],
+ * placed by k mod 4; |x| > 100000.0, infinities and NaN: the C library (gen/emit/trig.py). */
+static void planar1_sincos(int count, const double *angle, double *sine, double *cosine)
+{
+    int i;
+    double outside = 0.0;
+    for (i = 0; i < count; ++i) {
+        double x = angle[i], shifted = x * 0x1.45f306dc9c883p-1 + 0x1.8p52, k = shifted - 0x1.8p52;
+        double a = x - k * 0x1.921fb54400000p+0, t = k * 0x1.0b4611a600000p-34, r = a - t, y, z, v, s, c, u;
+        uint64_t quadrant, swap, s_bits, c_bits;
+        t = k * 0x1.3198a2e037073p-69 - ((a - r) - t);
+        a = r - t;
+        y = (r - a) - t; /* r + y = x - k pi/2 */
+        r = a;
+        z = r * r;
+        v = z * r;
+        s = r - ((z * (0.5 * y - v * (0x1.111111110f8a6p-7 + z * (-0x1.a01a019c161d5p-13 + z * (0x1.71de357b1fe7dp-19
+            + z * (-0x1.ae5e68a2b9cebp-26 + z * 0x1.5d93a5acfd57cp-33))))) - y) - v * -0x1.5555555555549p-3);
+        u = 1.0 - 0.5 * z;
+        c = u + (((1.0 - u) - 0.5 * z) + (z * z * (0x1.555555555554cp-5 + z * (-0x1.6c16c16c15177p-10
+            + z * (0x1.a01a019cb1590p-16 + z * (-0x1.27e4f809c52adp-22 + z * (0x1.1ee9ebdb4b1c4p-29
+            + z * -0x1.8fae9be8838d4p-37))))) - r * y));
+        memcpy(&quadrant, &shifted, sizeof quadrant); /* its low bits are k's */
+        memcpy(&s_bits, &s, sizeof s_bits);
+        memcpy(&c_bits, &c, sizeof c_bits);
+        swap = (s_bits ^ c_bits) & ((uint64_t)0 - (quadrant & 1u));
+        s_bits ^= swap ^ ((quadrant & 2u) << 62);
+        c_bits ^= swap ^ (((quadrant + 1u) & 2u) << 62);
+        memcpy(&sine[i], &s_bits, sizeof s_bits);
+        memcpy(&cosine[i], &c_bits, sizeof c_bits);
+        outside += fabs(x) <= 100000.0 ? 0.0 : 1.0;
+    }
+    if (outside != 0.0) {
+        for (i = 0; i < count; ++i) {
+            if (!(fabs(angle[i]) <= 100000.0)) {
+                sine[i] = sin(angle[i]);
+                cosine[i] = cos(angle[i]);
+            }
+        }
+    }
+}
 
 /* Y(q, qd, qdd): tau = Y pi for every parameter vector pi.
  * Operations: 3 add, 1 cos, 2 mul, 1 neg, 1 sin */
 void planar1_regressor(const double *q, const double *qd, const double *qdd, double *Y)
 {
     double w0, w1, w2, w3, w4;
+    double angle[4], sine[4], cosine[4];
+    angle[0] = q[0];
+    angle[1] = 0.0;
+    angle[2] = 0.0;
+    angle[3] = 0.0;
+    planar1_sincos(4, angle, sine, cosine);
     (void)qd;
     w0 = 9.81;
-    w1 = q[0];
-    w2 = cos(w1);
+    w2 = cosine[0];
     w2 = w0 * w2;
     w3 = qdd[0];
     w4 = w2 + w3;
@@ -23,16 +75,15 @@ void planar1_regressor(const double *q, const double *qd, const double *qdd, dou
     w4 = w3 + w3;
     w2 = w2 + w4;
     Y[1] = w2;
-    w1 = sin(w1);
+    w1 = sine[0];
     w0 = w0 * w1;
     w0 = -w0;
     Y[2] = w0;
-    w0 = 0.0;
-    Y[3] = w0;
-    Y[4] = w0;
-    Y[5] = w0;
-    Y[6] = w0;
-    Y[7] = w0;
-    Y[8] = w0;
     Y[9] = w3;
+    Y[3] = 0.0;
+    Y[4] = 0.0;
+    Y[5] = 0.0;
+    Y[6] = 0.0;
+    Y[7] = 0.0;
+    Y[8] = 0.0;
 }

@@ -6,6 +6,53 @@
 #include "ur5_dynamics.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* sine[i] = sin(angle[i]) and cosine[i] = cos(angle[i]) for i < count (a multiple of 4): the
+ * joints' sines and cosines, once per call, in one branch-free loop that compilers vectorise;
+ * every lane runs the same IEEE operations, so the bits do not depend on the CPU. x = k pi/2 + r
+ * (pi/2 in three parts, Cody-Waite), fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4],
+ * placed by k mod 4; |x| > 100000.0, infinities and NaN: the C library (gen/emit/trig.py). */
+static void ur5_sincos(int count, const double *angle, double *sine, double *cosine)
+{
+    int i;
+    double outside = 0.0;
+    for (i = 0; i < count; ++i) {
+        double x = angle[i], shifted = x * 0x1.45f306dc9c883p-1 + 0x1.8p52, k = shifted - 0x1.8p52;
+        double a = x - k * 0x1.921fb54400000p+0, t = k * 0x1.0b4611a600000p-34, r = a - t, y, z, v, s, c, u;
+        uint64_t quadrant, swap, s_bits, c_bits;
+        t = k * 0x1.3198a2e037073p-69 - ((a - r) - t);
+        a = r - t;
+        y = (r - a) - t; /* r + y = x - k pi/2 */
+        r = a;
+        z = r * r;
+        v = z * r;
+        s = r - ((z * (0.5 * y - v * (0x1.111111110f8a6p-7 + z * (-0x1.a01a019c161d5p-13 + z * (0x1.71de357b1fe7dp-19
+            + z * (-0x1.ae5e68a2b9cebp-26 + z * 0x1.5d93a5acfd57cp-33))))) - y) - v * -0x1.5555555555549p-3);
+        u = 1.0 - 0.5 * z;
+        c = u + (((1.0 - u) - 0.5 * z) + (z * z * (0x1.555555555554cp-5 + z * (-0x1.6c16c16c15177p-10
+            + z * (0x1.a01a019cb1590p-16 + z * (-0x1.27e4f809c52adp-22 + z * (0x1.1ee9ebdb4b1c4p-29
+            + z * -0x1.8fae9be8838d4p-37))))) - r * y));
+        memcpy(&quadrant, &shifted, sizeof quadrant); /* its low bits are k's */
+        memcpy(&s_bits, &s, sizeof s_bits);
+        memcpy(&c_bits, &c, sizeof c_bits);
+        swap = (s_bits ^ c_bits) & ((uint64_t)0 - (quadrant & 1u));
+        s_bits ^= swap ^ ((quadrant & 2u) << 62);
+        c_bits ^= swap ^ (((quadrant + 1u) & 2u) << 62);
+        memcpy(&sine[i], &s_bits, sizeof s_bits);
+        memcpy(&cosine[i], &c_bits, sizeof c_bits);
+        outside += fabs(x) <= 100000.0 ? 0.0 : 1.0;
+    }
+    if (outside != 0.0) {
+        for (i = 0; i < count; ++i) {
+            if (!(fabs(angle[i]) <= 100000.0)) {
+                sine[i] = sin(angle[i]);
+                cosine[i] = cos(angle[i]);
+            }
+        }
+    }
+}
 
 /* Yb(q, qd, qdd): tau = Yb beta, beta = the base parameters.
  * Operations: 295 add, 5 cos, 420 mul, 14 neg, 5 sin */
@@ -15,33 +62,26 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
     double w36, w37, w38, w39, w40, w41, w42, w43, w44;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[1];
+    angle[1] = q[2];
+    angle[2] = q[3];
+    angle[3] = q[4];
+    angle[4] = q[5];
+    angle[5] = 0.0;
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    ur5_sincos(8, angle, sine, cosine);
     w0 = qdd[0];
     Yb[0] = w0;
-    w1 = 0.0;
-    Yb[36] = w1;
-    Yb[72] = w1;
-    Yb[108] = w1;
-    Yb[144] = w1;
-    Yb[180] = w1;
-    Yb[1] = w1;
     w2 = 9.81;
-    w3 = q[1];
-    w4 = cos(w3);
+    w4 = cosine[0];
     w5 = w2 * w4;
     Yb[37] = w5;
-    Yb[73] = w1;
-    Yb[109] = w1;
-    Yb[145] = w1;
-    Yb[181] = w1;
-    Yb[2] = w1;
-    w3 = sin(w3);
+    w3 = sine[0];
     w2 = w2 * w3;
     w6 = -w2;
     Yb[38] = w6;
-    Yb[74] = w1;
-    Yb[110] = w1;
-    Yb[146] = w1;
-    Yb[182] = w1;
     w6 = qd[0];
     w7 = w3 * w6;
     w8 = qd[1];
@@ -57,10 +97,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w10 = w7 * w6;
     w13 = -w10;
     Yb[39] = w13;
-    Yb[75] = w1;
-    Yb[111] = w1;
-    Yb[147] = w1;
-    Yb[183] = w1;
     w13 = w6 * w9;
     w14 = w12 * w4;
     w13 = w13 + w14;
@@ -77,10 +113,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w17 = w6 * w6;
     w13 = w13 - w17;
     Yb[40] = w13;
-    Yb[76] = w1;
-    Yb[112] = w1;
-    Yb[148] = w1;
-    Yb[184] = w1;
     w9 = w8 * w9;
     w13 = w6 * w3;
     w18 = w7 * w4;
@@ -92,10 +124,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w9 = w9 + w19;
     Yb[5] = w9;
     Yb[41] = w11;
-    Yb[77] = w1;
-    Yb[113] = w1;
-    Yb[149] = w1;
-    Yb[185] = w1;
     w11 = w18 * w4;
     w14 = w8 * w14;
     w11 = w11 - w14;
@@ -103,21 +131,12 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w11 = w11 + w14;
     Yb[6] = w11;
     Yb[42] = w0;
-    Yb[78] = w1;
-    Yb[114] = w1;
-    Yb[150] = w1;
-    Yb[186] = w1;
     w13 = w8 * w13;
     Yb[7] = w13;
     Yb[43] = w18;
-    Yb[79] = w1;
-    Yb[115] = w1;
-    Yb[151] = w1;
-    Yb[187] = w1;
-    w13 = q[2];
-    w0 = cos(w13);
+    w0 = cosine[1];
     w11 = w0 * w7;
-    w13 = sin(w13);
+    w13 = sine[1];
     w14 = w13 * w6;
     w11 = w11 + w14;
     w14 = qd[2];
@@ -169,9 +188,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w28 = w28 + w10;
     Yb[44] = w28;
     Yb[80] = w10;
-    Yb[116] = w1;
-    Yb[152] = w1;
-    Yb[188] = w1;
     w4 = w13 * w4;
     w3 = w0 * w3;
     w4 = w4 + w3;
@@ -199,9 +215,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[45] = w3;
     w3 = -w0;
     Yb[81] = w3;
-    Yb[117] = w1;
-    Yb[153] = w1;
-    Yb[189] = w1;
     w3 = w9 * w25;
     w13 = w11 * w3;
     w5 = w12 * w4;
@@ -210,9 +223,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w7 = -w7;
     Yb[46] = w7;
     Yb[82] = w7;
-    Yb[118] = w1;
-    Yb[154] = w1;
-    Yb[190] = w1;
     w7 = w6 * w3;
     w13 = w12 * w25;
     w7 = w7 + w13;
@@ -225,9 +235,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w7 = w14 - w29;
     Yb[47] = w7;
     Yb[83] = w7;
-    Yb[119] = w1;
-    Yb[155] = w1;
-    Yb[191] = w1;
     w3 = w9 * w3;
     w7 = w6 * w4;
     w5 = w11 * w25;
@@ -241,9 +248,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w3 = w12 - w3;
     Yb[48] = w3;
     Yb[84] = w3;
-    Yb[120] = w1;
-    Yb[156] = w1;
-    Yb[192] = w1;
     w3 = w24 * w25;
     w13 = w9 * w13;
     w3 = w3 - w13;
@@ -254,20 +258,13 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w3 = w20 + w3;
     Yb[49] = w3;
     Yb[85] = w3;
-    Yb[121] = w1;
-    Yb[157] = w1;
-    Yb[193] = w1;
     w7 = w9 * w7;
     Yb[14] = w7;
     Yb[50] = w24;
     Yb[86] = w24;
-    Yb[122] = w1;
-    Yb[158] = w1;
-    Yb[194] = w1;
-    w7 = q[3];
-    w3 = cos(w7);
+    w3 = cosine[2];
     w13 = w3 * w11;
-    w7 = sin(w7);
+    w7 = sine[2];
     w5 = w7 * w6;
     w13 = w13 + w5;
     w5 = qd[3];
@@ -351,8 +348,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w22 = w22 - w36;
     Yb[87] = w22;
     Yb[123] = w26;
-    Yb[159] = w1;
-    Yb[195] = w1;
     w22 = w13 * w13;
     w35 = w22 + w35;
     w36 = w35 * w18;
@@ -389,8 +384,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[88] = w36;
     w36 = -w3;
     Yb[124] = w36;
-    Yb[160] = w1;
-    Yb[196] = w1;
     w36 = w9 * w21;
     w7 = w13 * w36;
     w10 = w12 * w25;
@@ -400,8 +393,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[53] = w11;
     Yb[89] = w11;
     Yb[125] = w11;
-    Yb[161] = w1;
-    Yb[197] = w1;
     w11 = w6 * w36;
     w7 = w12 * w21;
     w11 = w11 + w7;
@@ -415,8 +406,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[54] = w22;
     Yb[90] = w22;
     Yb[126] = w22;
-    Yb[162] = w1;
-    Yb[198] = w1;
     w36 = w9 * w36;
     w22 = w6 * w25;
     w34 = w13 * w21;
@@ -431,8 +420,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[55] = w36;
     Yb[91] = w36;
     Yb[127] = w36;
-    Yb[163] = w1;
-    Yb[199] = w1;
     w36 = w24 * w21;
     w7 = w9 * w7;
     w36 = w36 - w7;
@@ -444,19 +431,14 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[56] = w36;
     Yb[92] = w36;
     Yb[128] = w36;
-    Yb[164] = w1;
-    Yb[200] = w1;
     w22 = w9 * w22;
     Yb[21] = w22;
     Yb[57] = w24;
     Yb[93] = w24;
     Yb[129] = w24;
-    Yb[165] = w1;
-    Yb[201] = w1;
-    w22 = q[4];
-    w36 = cos(w22);
+    w36 = cosine[3];
     w7 = w36 * w13;
-    w22 = sin(w22);
+    w22 = sine[3];
     w34 = w22 * w9;
     w7 = w7 + w34;
     w34 = qd[4];
@@ -537,7 +519,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w30 = w30 + w0;
     Yb[130] = w30;
     Yb[166] = w27;
-    Yb[202] = w1;
     w30 = w9 * w6;
     w12 = w36 * w12;
     w24 = w22 * w24;
@@ -584,7 +565,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[131] = w34;
     w34 = -w3;
     Yb[167] = w34;
-    Yb[203] = w1;
     w34 = w9 * w21;
     w0 = w6 * w35;
     w34 = w34 - w0;
@@ -601,7 +581,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[132] = w2;
     w13 = -w13;
     Yb[168] = w13;
-    Yb[204] = w1;
     w13 = w9 * w34;
     w2 = w12 * w35;
     w13 = w13 - w2;
@@ -626,7 +605,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[133] = w13;
     w15 = w15 - w19;
     Yb[169] = w15;
-    Yb[205] = w1;
     w34 = w6 * w34;
     w15 = w12 * w21;
     w34 = w34 - w15;
@@ -652,7 +630,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w0 = w6 * w9;
     w0 = w12 - w0;
     Yb[170] = w0;
-    Yb[206] = w1;
     w0 = w9 * w15;
     w19 = w10 * w21;
     w13 = w5 * w35;
@@ -672,7 +649,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w0 = w6 * w7;
     w0 = w10 + w0;
     Yb[171] = w0;
-    Yb[207] = w1;
     w15 = w6 * w15;
     w0 = w5 * w21;
     w15 = w15 - w0;
@@ -682,11 +658,9 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[100] = w34;
     Yb[136] = w34;
     Yb[172] = w5;
-    Yb[208] = w1;
-    w1 = q[5];
-    w34 = cos(w1);
+    w34 = cosine[4];
     w15 = w34 * w7;
-    w1 = sin(w1);
+    w1 = sine[4];
     w0 = w1 * w6;
     w15 = w15 - w0;
     w0 = qd[5];
@@ -995,4 +969,81 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w9 = w9 * w3;
     Yb[179] = w9;
     Yb[215] = w10;
+    Yb[1] = 0.0;
+    Yb[2] = 0.0;
+    Yb[36] = 0.0;
+    Yb[72] = 0.0;
+    Yb[73] = 0.0;
+    Yb[74] = 0.0;
+    Yb[75] = 0.0;
+    Yb[76] = 0.0;
+    Yb[77] = 0.0;
+    Yb[78] = 0.0;
+    Yb[79] = 0.0;
+    Yb[108] = 0.0;
+    Yb[109] = 0.0;
+    Yb[110] = 0.0;
+    Yb[111] = 0.0;
+    Yb[112] = 0.0;
+    Yb[113] = 0.0;
+    Yb[114] = 0.0;
+    Yb[115] = 0.0;
+    Yb[116] = 0.0;
+    Yb[117] = 0.0;
+    Yb[118] = 0.0;
+    Yb[119] = 0.0;
+    Yb[120] = 0.0;
+    Yb[121] = 0.0;
+    Yb[122] = 0.0;
+    Yb[144] = 0.0;
+    Yb[145] = 0.0;
+    Yb[146] = 0.0;
+    Yb[147] = 0.0;
+    Yb[148] = 0.0;
+    Yb[149] = 0.0;
+    Yb[150] = 0.0;
+    Yb[151] = 0.0;
+    Yb[152] = 0.0;
+    Yb[153] = 0.0;
+    Yb[154] = 0.0;
+    Yb[155] = 0.0;
+    Yb[156] = 0.0;
+    Yb[157] = 0.0;
+    Yb[158] = 0.0;
+    Yb[159] = 0.0;
+    Yb[160] = 0.0;
+    Yb[161] = 0.0;
+    Yb[162] = 0.0;
+    Yb[163] = 0.0;
+    Yb[164] = 0.0;
+    Yb[165] = 0.0;
+    Yb[180] = 0.0;
+    Yb[181] = 0.0;
+    Yb[182] = 0.0;
+    Yb[183] = 0.0;
+    Yb[184] = 0.0;
+    Yb[185] = 0.0;
+    Yb[186] = 0.0;
+    Yb[187] = 0.0;
+    Yb[188] = 0.0;
+    Yb[189] = 0.0;
+    Yb[190] = 0.0;
+    Yb[191] = 0.0;
+    Yb[192] = 0.0;
+    Yb[193] = 0.0;
+    Yb[194] = 0.0;
+    Yb[195] = 0.0;
+    Yb[196] = 0.0;
+    Yb[197] = 0.0;
+    Yb[198] = 0.0;
+    Yb[199] = 0.0;
+    Yb[200] = 0.0;
+    Yb[201] = 0.0;
+    Yb[202] = 0.0;
+    Yb[203] = 0.0;
+    Yb[204] = 0.0;
+    Yb[205] = 0.0;
+    Yb[206] = 0.0;
+    Yb[207] = 0.0;
+    Yb[208] = 0.0;
 }

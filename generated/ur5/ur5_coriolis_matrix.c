@@ -6,6 +6,53 @@
 #include "ur5_dynamics.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* sine[i] = sin(angle[i]) and cosine[i] = cos(angle[i]) for i < count (a multiple of 4): the
+ * joints' sines and cosines, once per call, in one branch-free loop that compilers vectorise;
+ * every lane runs the same IEEE operations, so the bits do not depend on the CPU. x = k pi/2 + r
+ * (pi/2 in three parts, Cody-Waite), fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4],
+ * placed by k mod 4; |x| > 100000.0, infinities and NaN: the C library (gen/emit/trig.py). */
+static void ur5_sincos(int count, const double *angle, double *sine, double *cosine)
+{
+    int i;
+    double outside = 0.0;
+    for (i = 0; i < count; ++i) {
+        double x = angle[i], shifted = x * 0x1.45f306dc9c883p-1 + 0x1.8p52, k = shifted - 0x1.8p52;
+        double a = x - k * 0x1.921fb54400000p+0, t = k * 0x1.0b4611a600000p-34, r = a - t, y, z, v, s, c, u;
+        uint64_t quadrant, swap, s_bits, c_bits;
+        t = k * 0x1.3198a2e037073p-69 - ((a - r) - t);
+        a = r - t;
+        y = (r - a) - t; /* r + y = x - k pi/2 */
+        r = a;
+        z = r * r;
+        v = z * r;
+        s = r - ((z * (0.5 * y - v * (0x1.111111110f8a6p-7 + z * (-0x1.a01a019c161d5p-13 + z * (0x1.71de357b1fe7dp-19
+            + z * (-0x1.ae5e68a2b9cebp-26 + z * 0x1.5d93a5acfd57cp-33))))) - y) - v * -0x1.5555555555549p-3);
+        u = 1.0 - 0.5 * z;
+        c = u + (((1.0 - u) - 0.5 * z) + (z * z * (0x1.555555555554cp-5 + z * (-0x1.6c16c16c15177p-10
+            + z * (0x1.a01a019cb1590p-16 + z * (-0x1.27e4f809c52adp-22 + z * (0x1.1ee9ebdb4b1c4p-29
+            + z * -0x1.8fae9be8838d4p-37))))) - r * y));
+        memcpy(&quadrant, &shifted, sizeof quadrant); /* its low bits are k's */
+        memcpy(&s_bits, &s, sizeof s_bits);
+        memcpy(&c_bits, &c, sizeof c_bits);
+        swap = (s_bits ^ c_bits) & ((uint64_t)0 - (quadrant & 1u));
+        s_bits ^= swap ^ ((quadrant & 2u) << 62);
+        c_bits ^= swap ^ (((quadrant + 1u) & 2u) << 62);
+        memcpy(&sine[i], &s_bits, sizeof s_bits);
+        memcpy(&cosine[i], &c_bits, sizeof c_bits);
+        outside += fabs(x) <= 100000.0 ? 0.0 : 1.0;
+    }
+    if (outside != 0.0) {
+        for (i = 0; i < count; ++i) {
+            if (!(fabs(angle[i]) <= 100000.0)) {
+                sine[i] = sin(angle[i]);
+                cosine[i] = cos(angle[i]);
+            }
+        }
+    }
+}
 
 /* C(q, qd): Coriolis matrix (Christoffel symbols), C qd = V, dM/dt = C + C^T.
  * Operations: 322 add, 5 cos, 382 mul, 1 neg, 5 sin */
@@ -19,17 +66,25 @@ void ur5_coriolis_matrix(const double *q, const double *qd, double *C)
     double w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71;
     double w72, w73, w74, w75, w76, w77, w78, w79, w80, w81, w82, w83;
     double w84, w85, w86;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[1];
+    angle[1] = q[2];
+    angle[2] = q[3];
+    angle[3] = q[4];
+    angle[4] = q[5];
+    angle[5] = 0.0;
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    ur5_sincos(8, angle, sine, cosine);
     w0 = -0.0083427634273;
     w1 = qd[5];
     w2 = w0 * w1;
-    w3 = q[5];
-    w4 = cos(w3);
-    w3 = sin(w3);
+    w4 = cosine[4];
+    w3 = sine[4];
     w5 = w4 * w3;
     w6 = w5 + w5;
     w6 = w2 * w6;
-    w7 = q[4];
-    w8 = cos(w7);
+    w8 = cosine[3];
     w5 = w0 * w5;
     w9 = w8 * w5;
     w10 = qd[3];
@@ -44,7 +99,7 @@ void ur5_coriolis_matrix(const double *q, const double *qd, double *C)
     w17 = w14 + w17;
     w18 = 0.0085682365727;
     w19 = w17 - w18;
-    w7 = sin(w7);
+    w7 = sine[3];
     w20 = w7 * w7;
     w21 = w19 * w20;
     w22 = w17 - w21;
@@ -63,9 +118,8 @@ void ur5_coriolis_matrix(const double *q, const double *qd, double *C)
     w15 = w8 * w2;
     w28 = w28 - w15;
     w25 = w25 - w28;
-    w28 = q[3];
-    w15 = cos(w28);
-    w28 = sin(w28);
+    w15 = cosine[2];
+    w28 = sine[2];
     w30 = w15 * w28;
     w31 = w30 + w30;
     w32 = w25 * w31;
@@ -121,9 +175,8 @@ void ur5_coriolis_matrix(const double *q, const double *qd, double *C)
     w43 = w31 - w24;
     w47 = w43 * w45;
     w25 = w25 + w47;
-    w47 = q[2];
-    w48 = cos(w47);
-    w47 = sin(w47);
+    w48 = cosine[1];
+    w47 = sine[1];
     w49 = w48 * w47;
     w50 = w49 + w49;
     w51 = w25 * w50;
@@ -187,9 +240,8 @@ void ur5_coriolis_matrix(const double *q, const double *qd, double *C)
     w32 = w50 - w43;
     w32 = w32 * w63;
     w25 = w25 + w32;
-    w32 = q[1];
-    w59 = cos(w32);
-    w32 = sin(w32);
+    w59 = cosine[0];
+    w32 = sine[0];
     w46 = w59 * w32;
     w46 = w46 + w46;
     w25 = w25 * w46;
@@ -809,6 +861,5 @@ void ur5_coriolis_matrix(const double *q, const double *qd, double *C)
     C[23] = w82;
     w1 = w1 - w77;
     C[29] = w1;
-    w1 = 0.0;
-    C[35] = w1;
+    C[35] = 0.0;
 }

@@ -6,56 +6,83 @@
 #include "wam7_dynamics.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
 
-/* A function of more than 1000 statements is emitted as parts of at most that
- * many, called in order; a value one part computes and a later one reads passes through the
- * caller's work array (on its stack). Compilers optimise such parts in time linear in the code's
- * size; inlined back into one function, they would not. */
-#if defined(__GNUC__)
-#define WAM7_NOINLINE __attribute__((noinline))
-#elif defined(_MSC_VER)
-#define WAM7_NOINLINE __declspec(noinline)
-#else
-#define WAM7_NOINLINE
-#endif
+/* sine[i] = sin(angle[i]) and cosine[i] = cos(angle[i]) for i < count (a multiple of 4): the
+ * joints' sines and cosines, once per call, in one branch-free loop that compilers vectorise;
+ * every lane runs the same IEEE operations, so the bits do not depend on the CPU. x = k pi/2 + r
+ * (pi/2 in three parts, Cody-Waite), fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4],
+ * placed by k mod 4; |x| > 100000.0, infinities and NaN: the C library (gen/emit/trig.py). */
+static void wam7_sincos(int count, const double *angle, double *sine, double *cosine)
+{
+    int i;
+    double outside = 0.0;
+    for (i = 0; i < count; ++i) {
+        double x = angle[i], shifted = x * 0x1.45f306dc9c883p-1 + 0x1.8p52, k = shifted - 0x1.8p52;
+        double a = x - k * 0x1.921fb54400000p+0, t = k * 0x1.0b4611a600000p-34, r = a - t, y, z, v, s, c, u;
+        uint64_t quadrant, swap, s_bits, c_bits;
+        t = k * 0x1.3198a2e037073p-69 - ((a - r) - t);
+        a = r - t;
+        y = (r - a) - t; /* r + y = x - k pi/2 */
+        r = a;
+        z = r * r;
+        v = z * r;
+        s = r - ((z * (0.5 * y - v * (0x1.111111110f8a6p-7 + z * (-0x1.a01a019c161d5p-13 + z * (0x1.71de357b1fe7dp-19
+            + z * (-0x1.ae5e68a2b9cebp-26 + z * 0x1.5d93a5acfd57cp-33))))) - y) - v * -0x1.5555555555549p-3);
+        u = 1.0 - 0.5 * z;
+        c = u + (((1.0 - u) - 0.5 * z) + (z * z * (0x1.555555555554cp-5 + z * (-0x1.6c16c16c15177p-10
+            + z * (0x1.a01a019cb1590p-16 + z * (-0x1.27e4f809c52adp-22 + z * (0x1.1ee9ebdb4b1c4p-29
+            + z * -0x1.8fae9be8838d4p-37))))) - r * y));
+        memcpy(&quadrant, &shifted, sizeof quadrant); /* its low bits are k's */
+        memcpy(&s_bits, &s, sizeof s_bits);
+        memcpy(&c_bits, &c, sizeof c_bits);
+        swap = (s_bits ^ c_bits) & ((uint64_t)0 - (quadrant & 1u));
+        s_bits ^= swap ^ ((quadrant & 2u) << 62);
+        c_bits ^= swap ^ (((quadrant + 1u) & 2u) << 62);
+        memcpy(&sine[i], &s_bits, sizeof s_bits);
+        memcpy(&cosine[i], &c_bits, sizeof c_bits);
+        outside += fabs(x) <= 100000.0 ? 0.0 : 1.0;
+    }
+    if (outside != 0.0) {
+        for (i = 0; i < count; ++i) {
+            if (!(fabs(angle[i]) <= 100000.0)) {
+                sine[i] = sin(angle[i]);
+                cosine[i] = cos(angle[i]);
+            }
+        }
+    }
+}
 
-/* wam7_base_regressor, part 1 of 2. */
-static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const double *qd, const double *qdd, double *Yb, double *work)
+/* Yb(q, qd, qdd): tau = Yb beta, beta = the base parameters.
+ * Operations: 570 add, 6 cos, 870 mul, 17 neg, 6 sin */
+void wam7_base_regressor(const double *q, const double *qd, const double *qdd, double *Yb)
 {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
-    double w36, w37, w38, w39, w40, w41, w42, w43, w44;
+    double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
+    double w48, w49, w50, w51, w52, w53, w54;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[1];
+    angle[1] = q[2];
+    angle[2] = q[3];
+    angle[3] = q[4];
+    angle[4] = q[5];
+    angle[5] = q[6];
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    wam7_sincos(8, angle, sine, cosine);
     w0 = qdd[0];
     Yb[0] = w0;
-    w1 = 0.0;
-    Yb[43] = w1;
-    Yb[86] = w1;
-    Yb[129] = w1;
-    Yb[172] = w1;
-    Yb[215] = w1;
-    Yb[258] = w1;
-    Yb[1] = w1;
     w2 = -9.81;
-    w3 = q[1];
-    w4 = cos(w3);
+    w4 = cosine[0];
     w5 = w2 * w4;
     Yb[44] = w5;
-    Yb[87] = w1;
-    Yb[130] = w1;
-    Yb[173] = w1;
-    Yb[216] = w1;
-    Yb[259] = w1;
-    Yb[2] = w1;
-    w3 = sin(w3);
+    w3 = sine[0];
     w2 = w2 * w3;
     w6 = -w2;
     Yb[45] = w6;
-    Yb[88] = w1;
-    Yb[131] = w1;
-    Yb[174] = w1;
-    Yb[217] = w1;
-    Yb[260] = w1;
     w6 = qd[0];
     w7 = w3 * w6;
     w8 = qd[1];
@@ -71,11 +98,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w10 = w7 * w6;
     w14 = -w10;
     Yb[46] = w14;
-    Yb[89] = w1;
-    Yb[132] = w1;
-    Yb[175] = w1;
-    Yb[218] = w1;
-    Yb[261] = w1;
     w14 = w6 * w9;
     w15 = w13 * w4;
     w14 = w14 + w15;
@@ -92,11 +114,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w0 = w6 * w6;
     w0 = w14 - w0;
     Yb[47] = w0;
-    Yb[90] = w1;
-    Yb[133] = w1;
-    Yb[176] = w1;
-    Yb[219] = w1;
-    Yb[262] = w1;
     w9 = w8 * w9;
     w0 = w6 * w3;
     w17 = w7 * w4;
@@ -110,11 +127,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     Yb[5] = w9;
     w11 = -w11;
     Yb[48] = w11;
-    Yb[91] = w1;
-    Yb[134] = w1;
-    Yb[177] = w1;
-    Yb[220] = w1;
-    Yb[263] = w1;
     w15 = w8 * w15;
     w11 = w17 * w4;
     w15 = w15 - w11;
@@ -124,23 +136,12 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w15 = w8 * w7;
     w15 = w16 - w15;
     Yb[49] = w15;
-    Yb[92] = w1;
-    Yb[135] = w1;
-    Yb[178] = w1;
-    Yb[221] = w1;
-    Yb[264] = w1;
     w0 = w8 * w0;
     Yb[7] = w0;
     Yb[50] = w17;
-    Yb[93] = w1;
-    Yb[136] = w1;
-    Yb[179] = w1;
-    Yb[222] = w1;
-    Yb[265] = w1;
-    w0 = q[2];
-    w15 = cos(w0);
+    w15 = cosine[1];
     w11 = w15 * w8;
-    w0 = sin(w0);
+    w0 = sine[1];
     w9 = w0 * w7;
     w11 = w11 + w9;
     w9 = w11 * w11;
@@ -191,10 +192,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     Yb[51] = w24;
     w24 = -w25;
     Yb[94] = w24;
-    Yb[137] = w1;
-    Yb[180] = w1;
-    Yb[223] = w1;
-    Yb[266] = w1;
     w24 = w26 * w26;
     w19 = w24 + w19;
     w10 = w19 * w22;
@@ -218,10 +215,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     Yb[52] = w12;
     w12 = -w2;
     Yb[95] = w12;
-    Yb[138] = w1;
-    Yb[181] = w1;
-    Yb[224] = w1;
-    Yb[267] = w1;
     w12 = w6 * w14;
     w19 = w11 * w4;
     w12 = w12 - w19;
@@ -241,10 +234,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     Yb[53] = w28;
     w7 = -w7;
     Yb[96] = w7;
-    Yb[139] = w1;
-    Yb[182] = w1;
-    Yb[225] = w1;
-    Yb[268] = w1;
     w7 = w11 * w12;
     w28 = w10 * w14;
     w7 = w7 + w28;
@@ -272,10 +261,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     Yb[54] = w7;
     w24 = w24 - w9;
     Yb[97] = w24;
-    Yb[140] = w1;
-    Yb[183] = w1;
-    Yb[226] = w1;
-    Yb[269] = w1;
     w24 = w10 * w4;
     w12 = w6 * w12;
     w24 = w24 + w12;
@@ -299,10 +284,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w19 = w6 * w11;
     w19 = w10 - w19;
     Yb[98] = w19;
-    Yb[141] = w1;
-    Yb[184] = w1;
-    Yb[227] = w1;
-    Yb[270] = w1;
     w19 = w17 * w4;
     w9 = w27 * w14;
     w19 = w19 + w9;
@@ -320,10 +301,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w19 = w6 * w26;
     w19 = w17 + w19;
     Yb[99] = w19;
-    Yb[142] = w1;
-    Yb[185] = w1;
-    Yb[228] = w1;
-    Yb[271] = w1;
     w19 = w27 * w4;
     w12 = w6 * w12;
     w19 = w19 - w12;
@@ -331,15 +308,9 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w24 = w6 * w24;
     Yb[57] = w24;
     Yb[100] = w27;
-    Yb[143] = w1;
-    Yb[186] = w1;
-    Yb[229] = w1;
-    Yb[272] = w1;
-    w24 = q[3];
-    w19 = cos(w24);
-    work[0] = w19;
+    w19 = cosine[2];
     w12 = w19 * w26;
-    w24 = sin(w24);
+    w24 = sine[2];
     w18 = w24 * w6;
     w12 = w12 - w18;
     w18 = qd[3];
@@ -392,7 +363,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w25 = w24 * w3;
     w20 = w19 * w4;
     w25 = w25 - w20;
-    work[1] = w25;
     w20 = w16 * w25;
     w22 = w22 - w20;
     Yb[15] = w22;
@@ -411,7 +381,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w20 = w5 * w15;
     w22 = w22 - w20;
     w20 = w24 * w0;
-    work[2] = w20;
     w6 = w16 * w20;
     w22 = w22 + w6;
     Yb[58] = w22;
@@ -421,9 +390,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     Yb[101] = w22;
     w22 = -w5;
     Yb[144] = w22;
-    Yb[187] = w1;
-    Yb[230] = w1;
-    Yb[273] = w1;
     w10 = w19 * w10;
     w27 = w24 * w27;
     w10 = w10 - w27;
@@ -467,9 +433,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     Yb[102] = w27;
     w27 = -w2;
     Yb[145] = w27;
-    Yb[188] = w1;
-    Yb[231] = w1;
-    Yb[274] = w1;
     w27 = w30 * w14;
     w3 = w11 * w25;
     w27 = w27 + w3;
@@ -491,9 +454,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w23 = -w23;
     Yb[103] = w23;
     Yb[146] = w31;
-    Yb[189] = w1;
-    Yb[232] = w1;
-    Yb[275] = w1;
     w31 = w10 * w25;
     w23 = w30 * w27;
     w31 = w31 - w23;
@@ -527,9 +487,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     Yb[104] = w38;
     w22 = w22 - w35;
     Yb[147] = w22;
-    Yb[190] = w1;
-    Yb[233] = w1;
-    Yb[276] = w1;
     w22 = w10 * w14;
     w27 = w11 * w27;
     w22 = w22 + w27;
@@ -564,9 +521,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w35 = w11 * w30;
     w35 = w10 + w35;
     Yb[148] = w35;
-    Yb[191] = w1;
-    Yb[234] = w1;
-    Yb[277] = w1;
     w35 = w29 * w25;
     w26 = w9 * w14;
     w35 = w35 - w26;
@@ -592,9 +546,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w39 = w11 * w12;
     w39 = w39 - w9;
     Yb[149] = w39;
-    Yb[192] = w1;
-    Yb[235] = w1;
-    Yb[278] = w1;
     w39 = w29 * w14;
     w27 = w11 * w27;
     w39 = w39 + w27;
@@ -606,15 +557,9 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w22 = w11 * w22;
     Yb[107] = w22;
     Yb[150] = w29;
-    Yb[193] = w1;
-    Yb[236] = w1;
-    Yb[279] = w1;
-    w22 = q[4];
-    w39 = cos(w22);
-    work[3] = w39;
+    w39 = cosine[3];
     w3 = w39 * w12;
-    w22 = sin(w22);
-    work[4] = w22;
+    w22 = sine[3];
     w27 = w22 * w11;
     w3 = w3 + w27;
     w11 = w39 * w11;
@@ -623,7 +568,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w12 = w3 * w11;
     w27 = qdd[4];
     w9 = w9 + w27;
-    work[5] = w9;
     w27 = w12 + w9;
     w31 = -0.045;
     w35 = w31 * w25;
@@ -636,7 +580,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w34 = w34 - w26;
     w26 = w22 * w34;
     w23 = w23 - w26;
-    work[6] = w23;
     w26 = w27 * w23;
     w38 = qd[4];
     w30 = w30 + w38;
@@ -649,7 +592,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w40 = w40 - w41;
     w42 = w31 * w14;
     w33 = w33 + w42;
-    work[7] = w33;
     w42 = w40 * w33;
     w28 = w31 * w28;
     w18 = w35 * w18;
@@ -662,7 +604,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w2 = w2 - w6;
     w6 = w22 * w2;
     w28 = w28 - w6;
-    work[8] = w28;
     w6 = w28 * w25;
     w42 = w42 + w6;
     w26 = w26 - w42;
@@ -672,25 +613,21 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w34 = w39 * w34;
     w13 = w22 * w13;
     w34 = w34 + w13;
-    work[9] = w34;
     w13 = w37 * w34;
     w26 = w26 - w13;
     w32 = w31 * w32;
     w36 = w35 * w36;
     w32 = w32 - w36;
     w32 = w32 - w5;
-    work[10] = w32;
     w5 = w39 * w14;
     w36 = w22 * w4;
     w5 = w5 + w36;
-    work[11] = w5;
     w36 = w32 * w5;
     w26 = w26 + w36;
     Yb[22] = w26;
     w26 = w28 * w20;
     w36 = w31 * w15;
     w17 = w17 + w36;
-    work[12] = w17;
     w36 = w40 * w17;
     w26 = w26 - w36;
     w36 = w31 * w20;
@@ -702,19 +639,16 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w8 = w8 - w13;
     w13 = w22 * w8;
     w36 = w36 - w13;
-    work[13] = w36;
     w13 = w27 * w36;
     w26 = w26 + w13;
     w8 = w39 * w8;
     w21 = w22 * w21;
     w8 = w8 + w21;
-    work[14] = w8;
     w21 = w37 * w8;
     w26 = w26 - w21;
     w21 = w39 * w15;
     w13 = w22 * w0;
     w21 = w21 - w13;
-    work[15] = w21;
     w13 = w32 * w21;
     w26 = w26 + w13;
     Yb[65] = w26;
@@ -724,38 +658,30 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w18 = w35 * w24;
     w13 = w13 - w18;
     w18 = w39 * w13;
-    work[16] = w18;
     w43 = w27 * w18;
     w26 = w26 + w43;
     w13 = w22 * w13;
-    work[17] = w13;
     w43 = w37 * w13;
     w26 = w26 - w43;
     w43 = w22 * w24;
-    work[18] = w43;
     w44 = w32 * w43;
     w26 = w26 + w44;
     Yb[108] = w26;
     w40 = w7 * w40;
     w35 = w35 * w22;
-    work[19] = w35;
     w27 = w27 * w35;
     w40 = w40 + w27;
     w27 = 0.3;
     w27 = w27 * w39;
-    work[20] = w27;
     w37 = w37 * w27;
     w40 = w40 - w37;
     w37 = w32 * w39;
     w40 = w40 + w37;
     Yb[151] = w40;
     Yb[194] = w28;
-    Yb[237] = w1;
-    Yb[280] = w1;
     w2 = w39 * w2;
     w16 = w22 * w16;
     w2 = w2 + w16;
-    work[21] = w2;
     w16 = w2 * w25;
     w40 = w11 * w30;
     w10 = w39 * w10;
@@ -763,7 +689,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w10 = w10 + w29;
     w38 = w11 * w38;
     w10 = w10 + w38;
-    work[22] = w10;
     w40 = w40 + w10;
     w38 = w40 * w33;
     w16 = w16 - w38;
@@ -777,7 +702,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w14 = w22 * w14;
     w4 = w39 * w4;
     w14 = w14 - w4;
-    work[23] = w14;
     w4 = w32 * w14;
     w16 = w16 - w4;
     Yb[23] = w16;
@@ -791,7 +715,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w15 = w22 * w15;
     w0 = w39 * w0;
     w15 = w15 + w0;
-    work[24] = w15;
     w0 = w32 * w15;
     w16 = w16 - w0;
     Yb[66] = w16;
@@ -801,7 +724,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w0 = w0 + w4;
     w16 = w16 - w0;
     w24 = w39 * w24;
-    work[25] = w24;
     w0 = w32 * w24;
     w16 = w16 + w0;
     Yb[109] = w16;
@@ -815,8 +737,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     Yb[152] = w7;
     w7 = -w2;
     Yb[195] = w7;
-    Yb[238] = w1;
-    Yb[281] = w1;
     w7 = w11 * w25;
     w29 = w30 * w5;
     w7 = w7 + w29;
@@ -845,8 +765,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     Yb[153] = w16;
     w12 = -w12;
     Yb[196] = w12;
-    Yb[239] = w1;
-    Yb[282] = w1;
     w12 = w11 * w7;
     w16 = w10 * w5;
     w12 = w12 + w16;
@@ -891,8 +809,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     Yb[154] = w12;
     w38 = w38 - w42;
     Yb[197] = w38;
-    Yb[240] = w1;
-    Yb[283] = w1;
     w7 = w30 * w7;
     w38 = w10 * w25;
     w7 = w7 - w38;
@@ -938,8 +854,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w40 = w30 * w11;
     w40 = w10 - w40;
     Yb[198] = w40;
-    Yb[241] = w1;
-    Yb[284] = w1;
     w40 = w9 * w5;
     w42 = w41 * w25;
     w40 = w40 - w42;
@@ -973,8 +887,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w40 = w30 * w3;
     w40 = w41 + w40;
     Yb[199] = w40;
-    Yb[242] = w1;
-    Yb[285] = w1;
     w38 = w30 * w38;
     w40 = w9 * w25;
     w38 = w38 - w40;
@@ -990,67 +902,34 @@ static WAM7_NOINLINE void wam7_base_regressor_part0(const double *q, const doubl
     w7 = w30 * w7;
     Yb[157] = w7;
     Yb[200] = w9;
-    Yb[243] = w1;
-    Yb[286] = w1;
-    w7 = q[5];
-    w38 = cos(w7);
-    work[26] = w38;
+    w38 = cosine[4];
     w6 = w38 * w3;
-    w7 = sin(w7);
-    work[27] = w7;
+    w7 = sine[4];
     w29 = w7 * w30;
     w6 = w6 - w29;
-    work[28] = w6;
     w29 = qd[5];
-    work[29] = w29;
     w11 = w11 + w29;
-    work[30] = w11;
     w40 = w6 * w11;
     w37 = w38 * w9;
     w4 = w7 * w10;
     w37 = w37 + w4;
     w4 = w6 * w29;
     w37 = w37 + w4;
-    work[31] = w37;
     w40 = w40 + w37;
-    work[32] = w40;
     w4 = w40 * w23;
-    work[33] = w4;
     w0 = qdd[5];
     w41 = w41 + w0;
-    work[34] = w41;
     w30 = w38 * w30;
     w3 = w7 * w3;
     w30 = w30 + w3;
-    work[35] = w30;
     w3 = w6 * w30;
-    work[36] = w3;
-}
-
-/* wam7_base_regressor, part 2 of 2. */
-static WAM7_NOINLINE void wam7_base_regressor_part1(const double *q, const double *qd, const double *qdd, double *Yb, double *work)
-{
-    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
-    double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
-    double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
-    double w48, w49, w50, w51, w52, w53, w54;
-    w41 = work[34];
-    w3 = work[36];
     w0 = w41 - w3;
-    w38 = work[26];
-    w33 = work[7];
     w16 = w38 * w33;
-    w7 = work[27];
-    w34 = work[9];
     w42 = w7 * w34;
     w16 = w16 - w42;
     w42 = w0 * w16;
-    w4 = work[33];
     w4 = w4 + w42;
-    w30 = work[35];
     w42 = w30 * w30;
-    w11 = work[30];
     w12 = w11 * w11;
     w26 = w42 + w12;
     w33 = w7 * w33;
@@ -1058,29 +937,19 @@ static WAM7_NOINLINE void wam7_base_regressor_part1(const double *q, const doubl
     w33 = w33 + w34;
     w34 = w26 * w33;
     w4 = w4 - w34;
-    w32 = work[10];
     w34 = w38 * w32;
-    w2 = work[21];
     w44 = w7 * w2;
     w34 = w34 - w44;
-    w5 = work[11];
     w44 = w34 * w5;
     w4 = w4 + w44;
-    w25 = work[1];
     w44 = w38 * w25;
-    w14 = work[23];
     w45 = w7 * w14;
     w44 = w44 - w45;
-    w28 = work[8];
     w45 = w28 * w44;
     w4 = w4 - w45;
     Yb[29] = w4;
-    w40 = work[32];
-    w36 = work[13];
     w4 = w40 * w36;
-    w17 = work[12];
     w45 = w38 * w17;
-    w8 = work[14];
     w46 = w7 * w8;
     w45 = w45 - w46;
     w46 = w0 * w45;
@@ -1090,42 +959,31 @@ static WAM7_NOINLINE void wam7_base_regressor_part1(const double *q, const doubl
     w17 = w17 + w8;
     w8 = w26 * w17;
     w4 = w4 - w8;
-    w21 = work[15];
     w8 = w34 * w21;
     w4 = w4 + w8;
-    w20 = work[2];
     w8 = w38 * w20;
-    w15 = work[24];
     w46 = w7 * w15;
     w8 = w8 + w46;
     w46 = w28 * w8;
     w4 = w4 + w46;
     Yb[72] = w4;
-    w18 = work[16];
     w4 = w40 * w18;
-    w13 = work[17];
     w46 = w7 * w13;
     w47 = w0 * w46;
     w4 = w4 - w47;
     w13 = w38 * w13;
     w47 = w26 * w13;
     w4 = w4 - w47;
-    w43 = work[18];
     w47 = w34 * w43;
     w4 = w4 + w47;
-    w24 = work[25];
     w47 = w7 * w24;
-    w19 = work[0];
     w48 = w38 * w19;
     w47 = w47 - w48;
     w48 = w28 * w47;
     w4 = w4 - w48;
     Yb[115] = w4;
-    w35 = work[19];
     w40 = w40 * w35;
-    w31 = -0.045;
     w4 = w31 * w38;
-    w27 = work[20];
     w48 = w7 * w27;
     w4 = w4 - w48;
     w0 = w0 * w4;
@@ -1135,10 +993,8 @@ static WAM7_NOINLINE void wam7_base_regressor_part1(const double *q, const doubl
     w31 = w31 + w27;
     w26 = w26 * w31;
     w40 = w40 - w26;
-    w39 = work[3];
     w26 = w34 * w39;
     w40 = w40 + w26;
-    w22 = work[4];
     w26 = w7 * w22;
     w27 = w28 * w26;
     w40 = w40 + w27;
@@ -1146,21 +1002,14 @@ static WAM7_NOINLINE void wam7_base_regressor_part1(const double *q, const doubl
     w40 = w28 * w38;
     Yb[201] = w40;
     Yb[244] = w34;
-    w1 = 0.0;
-    Yb[287] = w1;
-    w10 = work[22];
     w10 = w38 * w10;
-    w9 = work[5];
     w9 = w7 * w9;
     w10 = w10 - w9;
-    w29 = work[29];
     w29 = w30 * w29;
     w10 = w10 - w29;
     w29 = w30 * w11;
     w29 = w10 - w29;
-    w23 = work[6];
     w9 = w29 * w23;
-    w6 = work[28];
     w40 = w6 * w6;
     w12 = w40 + w12;
     w27 = w12 * w16;
@@ -1221,7 +1070,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part1(const double *q, const doubl
     Yb[202] = w9;
     w9 = -w2;
     Yb[245] = w9;
-    Yb[288] = w1;
     w9 = w30 * w5;
     w24 = w11 * w44;
     w9 = w9 + w24;
@@ -1257,7 +1105,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part1(const double *q, const doubl
     w0 = -w0;
     Yb[203] = w0;
     Yb[246] = w3;
-    Yb[289] = w1;
     w3 = w10 * w44;
     w0 = w30 * w9;
     w3 = w3 - w0;
@@ -1266,7 +1113,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part1(const double *q, const doubl
     w0 = w0 - w48;
     w48 = w6 * w0;
     w3 = w3 + w48;
-    w37 = work[31];
     w48 = w37 * w25;
     w3 = w3 - w48;
     Yb[32] = w3;
@@ -1314,7 +1160,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part1(const double *q, const doubl
     Yb[204] = w50;
     w40 = w40 - w42;
     Yb[247] = w40;
-    Yb[290] = w1;
     w40 = w10 * w5;
     w9 = w11 * w9;
     w40 = w40 + w9;
@@ -1371,7 +1216,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part1(const double *q, const doubl
     w42 = w11 * w30;
     w42 = w10 + w42;
     Yb[248] = w42;
-    Yb[291] = w1;
     w42 = w41 * w44;
     w32 = w37 * w5;
     w42 = w42 - w32;
@@ -1413,7 +1257,6 @@ static WAM7_NOINLINE void wam7_base_regressor_part1(const double *q, const doubl
     w51 = w11 * w6;
     w51 = w51 - w37;
     Yb[249] = w51;
-    Yb[292] = w1;
     w51 = w41 * w5;
     w9 = w11 * w9;
     w51 = w51 - w9;
@@ -1433,11 +1276,9 @@ static WAM7_NOINLINE void wam7_base_regressor_part1(const double *q, const doubl
     w40 = w11 * w40;
     Yb[207] = w40;
     Yb[250] = w41;
-    Yb[293] = w1;
-    w1 = q[6];
-    w40 = cos(w1);
+    w40 = cosine[5];
     w51 = w40 * w6;
-    w1 = sin(w1);
+    w1 = sine[5];
     w14 = w1 * w11;
     w51 = w51 + w14;
     w11 = w40 * w11;
@@ -1912,13 +1753,117 @@ static WAM7_NOINLINE void wam7_base_regressor_part1(const double *q, const doubl
     w30 = w30 * w34;
     Yb[257] = w30;
     Yb[300] = w37;
-}
-
-/* Yb(q, qd, qdd): tau = Yb beta, beta = the base parameters.
- * Operations: 570 add, 6 cos, 870 mul, 17 neg, 6 sin */
-void wam7_base_regressor(const double *q, const double *qd, const double *qdd, double *Yb)
-{
-    double work[37]; /* values one part computes and a later one reads */
-    wam7_base_regressor_part0(q, qd, qdd, Yb, work);
-    wam7_base_regressor_part1(q, qd, qdd, Yb, work);
+    Yb[1] = 0.0;
+    Yb[2] = 0.0;
+    Yb[43] = 0.0;
+    Yb[86] = 0.0;
+    Yb[87] = 0.0;
+    Yb[88] = 0.0;
+    Yb[89] = 0.0;
+    Yb[90] = 0.0;
+    Yb[91] = 0.0;
+    Yb[92] = 0.0;
+    Yb[93] = 0.0;
+    Yb[129] = 0.0;
+    Yb[130] = 0.0;
+    Yb[131] = 0.0;
+    Yb[132] = 0.0;
+    Yb[133] = 0.0;
+    Yb[134] = 0.0;
+    Yb[135] = 0.0;
+    Yb[136] = 0.0;
+    Yb[137] = 0.0;
+    Yb[138] = 0.0;
+    Yb[139] = 0.0;
+    Yb[140] = 0.0;
+    Yb[141] = 0.0;
+    Yb[142] = 0.0;
+    Yb[143] = 0.0;
+    Yb[172] = 0.0;
+    Yb[173] = 0.0;
+    Yb[174] = 0.0;
+    Yb[175] = 0.0;
+    Yb[176] = 0.0;
+    Yb[177] = 0.0;
+    Yb[178] = 0.0;
+    Yb[179] = 0.0;
+    Yb[180] = 0.0;
+    Yb[181] = 0.0;
+    Yb[182] = 0.0;
+    Yb[183] = 0.0;
+    Yb[184] = 0.0;
+    Yb[185] = 0.0;
+    Yb[186] = 0.0;
+    Yb[187] = 0.0;
+    Yb[188] = 0.0;
+    Yb[189] = 0.0;
+    Yb[190] = 0.0;
+    Yb[191] = 0.0;
+    Yb[192] = 0.0;
+    Yb[193] = 0.0;
+    Yb[215] = 0.0;
+    Yb[216] = 0.0;
+    Yb[217] = 0.0;
+    Yb[218] = 0.0;
+    Yb[219] = 0.0;
+    Yb[220] = 0.0;
+    Yb[221] = 0.0;
+    Yb[222] = 0.0;
+    Yb[223] = 0.0;
+    Yb[224] = 0.0;
+    Yb[225] = 0.0;
+    Yb[226] = 0.0;
+    Yb[227] = 0.0;
+    Yb[228] = 0.0;
+    Yb[229] = 0.0;
+    Yb[230] = 0.0;
+    Yb[231] = 0.0;
+    Yb[232] = 0.0;
+    Yb[233] = 0.0;
+    Yb[234] = 0.0;
+    Yb[235] = 0.0;
+    Yb[236] = 0.0;
+    Yb[237] = 0.0;
+    Yb[238] = 0.0;
+    Yb[239] = 0.0;
+    Yb[240] = 0.0;
+    Yb[241] = 0.0;
+    Yb[242] = 0.0;
+    Yb[243] = 0.0;
+    Yb[258] = 0.0;
+    Yb[259] = 0.0;
+    Yb[260] = 0.0;
+    Yb[261] = 0.0;
+    Yb[262] = 0.0;
+    Yb[263] = 0.0;
+    Yb[264] = 0.0;
+    Yb[265] = 0.0;
+    Yb[266] = 0.0;
+    Yb[267] = 0.0;
+    Yb[268] = 0.0;
+    Yb[269] = 0.0;
+    Yb[270] = 0.0;
+    Yb[271] = 0.0;
+    Yb[272] = 0.0;
+    Yb[273] = 0.0;
+    Yb[274] = 0.0;
+    Yb[275] = 0.0;
+    Yb[276] = 0.0;
+    Yb[277] = 0.0;
+    Yb[278] = 0.0;
+    Yb[279] = 0.0;
+    Yb[280] = 0.0;
+    Yb[281] = 0.0;
+    Yb[282] = 0.0;
+    Yb[283] = 0.0;
+    Yb[284] = 0.0;
+    Yb[285] = 0.0;
+    Yb[286] = 0.0;
+    Yb[287] = 0.0;
+    Yb[288] = 0.0;
+    Yb[289] = 0.0;
+    Yb[290] = 0.0;
+    Yb[291] = 0.0;
+    Yb[292] = 0.0;
+    Yb[293] = 0.0;
 }

@@ -9,7 +9,7 @@
  * Gravity: (0.0, 0.0, -9.81) m/s^2 in the base frame.
  * C99, straight-line code: no allocation, no global or static state, reentrant.
  * Defined in these translation units (compile every .c of this folder; manifest.json: sources):
- *     wam7_dynamics.c: mass_matrix, coriolis, gravity, inverse_dynamics
+ *     wam7_dynamics.c: mass_matrix, coriolis, gravity, bias, inverse_dynamics
  *     wam7_coriolis_matrix.c: coriolis_matrix
  *     wam7_regressor.c: regressor
  *     wam7_base_regressor.c: base_regressor
@@ -49,6 +49,9 @@ void wam7_coriolis(const double *q, const double *qd, double *V);
 
 /* G(q): gravity torques (thesis eq. 22, errata sign). */
 void wam7_gravity(const double *q, double *G);
+
+/* V(q, qd) + G(q): Coriolis, centripetal and gravity torques in one pass (Pinocchio's nonLinearEffects). */
+void wam7_bias(const double *q, const double *qd, double *bias);
 
 /* tau = M(q) qdd + V(q, qd) + G(q) (thesis eq. 18). */
 void wam7_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *tau);

@@ -6,56 +6,83 @@
 #include "wam7_drives_dynamics.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
 
-/* A function of more than 1000 statements is emitted as parts of at most that
- * many, called in order; a value one part computes and a later one reads passes through the
- * caller's work array (on its stack). Compilers optimise such parts in time linear in the code's
- * size; inlined back into one function, they would not. */
-#if defined(__GNUC__)
-#define WAM7_DRIVES_NOINLINE __attribute__((noinline))
-#elif defined(_MSC_VER)
-#define WAM7_DRIVES_NOINLINE __declspec(noinline)
-#else
-#define WAM7_DRIVES_NOINLINE
-#endif
-
-/* wam7_drives_base_regressor, part 1 of 2. */
-static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *q, const double *qd, const double *qdd, double *Yb, double *work)
+/* sine[i] = sin(angle[i]) and cosine[i] = cos(angle[i]) for i < count (a multiple of 4): the
+ * joints' sines and cosines, once per call, in one branch-free loop that compilers vectorise;
+ * every lane runs the same IEEE operations, so the bits do not depend on the CPU. x = k pi/2 + r
+ * (pi/2 in three parts, Cody-Waite), fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4],
+ * placed by k mod 4; |x| > 100000.0, infinities and NaN: the C library (gen/emit/trig.py). */
+static void wam7_drives_sincos(int count, const double *angle, double *sine, double *cosine)
 {
-    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
-    double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
-    double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
+    int i;
+    double outside = 0.0;
+    for (i = 0; i < count; ++i) {
+        double x = angle[i], shifted = x * 0x1.45f306dc9c883p-1 + 0x1.8p52, k = shifted - 0x1.8p52;
+        double a = x - k * 0x1.921fb54400000p+0, t = k * 0x1.0b4611a600000p-34, r = a - t, y, z, v, s, c, u;
+        uint64_t quadrant, swap, s_bits, c_bits;
+        t = k * 0x1.3198a2e037073p-69 - ((a - r) - t);
+        a = r - t;
+        y = (r - a) - t; /* r + y = x - k pi/2 */
+        r = a;
+        z = r * r;
+        v = z * r;
+        s = r - ((z * (0.5 * y - v * (0x1.111111110f8a6p-7 + z * (-0x1.a01a019c161d5p-13 + z * (0x1.71de357b1fe7dp-19
+            + z * (-0x1.ae5e68a2b9cebp-26 + z * 0x1.5d93a5acfd57cp-33))))) - y) - v * -0x1.5555555555549p-3);
+        u = 1.0 - 0.5 * z;
+        c = u + (((1.0 - u) - 0.5 * z) + (z * z * (0x1.555555555554cp-5 + z * (-0x1.6c16c16c15177p-10
+            + z * (0x1.a01a019cb1590p-16 + z * (-0x1.27e4f809c52adp-22 + z * (0x1.1ee9ebdb4b1c4p-29
+            + z * -0x1.8fae9be8838d4p-37))))) - r * y));
+        memcpy(&quadrant, &shifted, sizeof quadrant); /* its low bits are k's */
+        memcpy(&s_bits, &s, sizeof s_bits);
+        memcpy(&c_bits, &c, sizeof c_bits);
+        swap = (s_bits ^ c_bits) & ((uint64_t)0 - (quadrant & 1u));
+        s_bits ^= swap ^ ((quadrant & 2u) << 62);
+        c_bits ^= swap ^ (((quadrant + 1u) & 2u) << 62);
+        memcpy(&sine[i], &s_bits, sizeof s_bits);
+        memcpy(&cosine[i], &c_bits, sizeof c_bits);
+        outside += fabs(x) <= 100000.0 ? 0.0 : 1.0;
+    }
+    if (outside != 0.0) {
+        for (i = 0; i < count; ++i) {
+            if (!(fabs(angle[i]) <= 100000.0)) {
+                sine[i] = sin(angle[i]);
+                cosine[i] = cos(angle[i]);
+            }
+        }
+    }
+}
+
+/* Yb(q, qd, qdd): tau = Yb beta, beta = the base parameters.
+ * Operations: 570 add, 6 cos, 870 mul, 17 neg, 6 sin */
+void wam7_drives_base_regressor(const double *q, const double *qd, const double *qdd, double *Yb)
+{
+    double w0, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11, w12;
+    double w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23, w24;
+    double w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35, w36;
+    double w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47, w48;
+    double w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59, w60;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[1];
+    angle[1] = q[2];
+    angle[2] = q[3];
+    angle[3] = q[4];
+    angle[4] = q[5];
+    angle[5] = q[6];
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    wam7_drives_sincos(8, angle, sine, cosine);
     w0 = qdd[0];
     Yb[0] = w0;
-    w1 = 0.0;
-    Yb[48] = w1;
-    Yb[96] = w1;
-    Yb[144] = w1;
-    Yb[192] = w1;
-    Yb[240] = w1;
-    Yb[288] = w1;
-    Yb[1] = w1;
     w2 = -9.81;
-    w3 = q[1];
-    w4 = cos(w3);
+    w4 = cosine[0];
     w5 = w2 * w4;
     Yb[49] = w5;
-    Yb[97] = w1;
-    Yb[145] = w1;
-    Yb[193] = w1;
-    Yb[241] = w1;
-    Yb[289] = w1;
-    Yb[2] = w1;
-    w3 = sin(w3);
+    w3 = sine[0];
     w2 = w2 * w3;
     w6 = -w2;
     Yb[50] = w6;
-    Yb[98] = w1;
-    Yb[146] = w1;
-    Yb[194] = w1;
-    Yb[242] = w1;
-    Yb[290] = w1;
     w6 = qd[0];
     w7 = w3 * w6;
     w8 = qd[1];
@@ -71,11 +98,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w10 = w7 * w6;
     w14 = -w10;
     Yb[51] = w14;
-    Yb[99] = w1;
-    Yb[147] = w1;
-    Yb[195] = w1;
-    Yb[243] = w1;
-    Yb[291] = w1;
     w14 = w6 * w9;
     w15 = w13 * w4;
     w14 = w14 + w15;
@@ -92,11 +114,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w0 = w6 * w6;
     w0 = w14 - w0;
     Yb[52] = w0;
-    Yb[100] = w1;
-    Yb[148] = w1;
-    Yb[196] = w1;
-    Yb[244] = w1;
-    Yb[292] = w1;
     w9 = w8 * w9;
     w0 = w6 * w3;
     w17 = w7 * w4;
@@ -110,11 +127,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     Yb[5] = w9;
     w11 = -w11;
     Yb[53] = w11;
-    Yb[101] = w1;
-    Yb[149] = w1;
-    Yb[197] = w1;
-    Yb[245] = w1;
-    Yb[293] = w1;
     w15 = w8 * w15;
     w11 = w17 * w4;
     w15 = w15 - w11;
@@ -124,23 +136,12 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w15 = w8 * w7;
     w15 = w16 - w15;
     Yb[54] = w15;
-    Yb[102] = w1;
-    Yb[150] = w1;
-    Yb[198] = w1;
-    Yb[246] = w1;
-    Yb[294] = w1;
     w0 = w8 * w0;
     Yb[7] = w0;
     Yb[55] = w17;
-    Yb[103] = w1;
-    Yb[151] = w1;
-    Yb[199] = w1;
-    Yb[247] = w1;
-    Yb[295] = w1;
-    w0 = q[2];
-    w15 = cos(w0);
+    w15 = cosine[1];
     w11 = w15 * w8;
-    w0 = sin(w0);
+    w0 = sine[1];
     w9 = w0 * w7;
     w11 = w11 + w9;
     w9 = w11 * w11;
@@ -166,7 +167,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w26 = w26 - w7;
     w7 = w26 * w11;
     w27 = qdd[2];
-    work[0] = w27;
     w16 = w27 - w16;
     w28 = w7 + w16;
     w22 = w15 * w22;
@@ -192,10 +192,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     Yb[56] = w24;
     w24 = -w25;
     Yb[104] = w24;
-    Yb[152] = w1;
-    Yb[200] = w1;
-    Yb[248] = w1;
-    Yb[296] = w1;
     w24 = w26 * w26;
     w19 = w24 + w19;
     w10 = w19 * w22;
@@ -219,10 +215,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     Yb[57] = w12;
     w12 = -w2;
     Yb[105] = w12;
-    Yb[153] = w1;
-    Yb[201] = w1;
-    Yb[249] = w1;
-    Yb[297] = w1;
     w12 = w6 * w14;
     w19 = w11 * w4;
     w12 = w12 - w19;
@@ -242,10 +234,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     Yb[58] = w29;
     w7 = -w7;
     Yb[106] = w7;
-    Yb[154] = w1;
-    Yb[202] = w1;
-    Yb[250] = w1;
-    Yb[298] = w1;
     w7 = w11 * w12;
     w29 = w10 * w14;
     w7 = w7 + w29;
@@ -273,10 +261,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     Yb[59] = w7;
     w24 = w24 - w9;
     Yb[107] = w24;
-    Yb[155] = w1;
-    Yb[203] = w1;
-    Yb[251] = w1;
-    Yb[299] = w1;
     w24 = w10 * w4;
     w12 = w6 * w12;
     w24 = w24 + w12;
@@ -300,10 +284,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w19 = w6 * w11;
     w19 = w10 - w19;
     Yb[108] = w19;
-    Yb[156] = w1;
-    Yb[204] = w1;
-    Yb[252] = w1;
-    Yb[300] = w1;
     w19 = w17 * w4;
     w9 = w16 * w14;
     w19 = w19 + w9;
@@ -321,10 +301,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w19 = w6 * w26;
     w19 = w17 + w19;
     Yb[109] = w19;
-    Yb[157] = w1;
-    Yb[205] = w1;
-    Yb[253] = w1;
-    Yb[301] = w1;
     w19 = w16 * w4;
     w12 = w6 * w12;
     w19 = w19 - w12;
@@ -332,15 +308,9 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w24 = w6 * w24;
     Yb[62] = w24;
     Yb[110] = w16;
-    Yb[158] = w1;
-    Yb[206] = w1;
-    Yb[254] = w1;
-    Yb[302] = w1;
-    w24 = q[3];
-    w19 = cos(w24);
-    work[1] = w19;
+    w19 = cosine[2];
     w12 = w19 * w26;
-    w24 = sin(w24);
+    w24 = sine[2];
     w18 = w24 * w6;
     w12 = w12 - w18;
     w18 = qd[3];
@@ -357,7 +327,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w13 = w13 - w22;
     w22 = w29 * w13;
     w30 = qdd[3];
-    work[2] = w30;
     w31 = w17 + w30;
     w32 = w19 * w6;
     w33 = w24 * w26;
@@ -394,7 +363,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w25 = w24 * w3;
     w20 = w19 * w4;
     w25 = w25 - w20;
-    work[3] = w25;
     w20 = w28 * w25;
     w22 = w22 - w20;
     Yb[15] = w22;
@@ -413,7 +381,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w20 = w5 * w15;
     w22 = w22 - w20;
     w20 = w24 * w0;
-    work[4] = w20;
     w6 = w28 * w20;
     w22 = w22 + w6;
     Yb[63] = w22;
@@ -423,9 +390,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     Yb[111] = w22;
     w22 = -w5;
     Yb[159] = w22;
-    Yb[207] = w1;
-    Yb[255] = w1;
-    Yb[303] = w1;
     w10 = w19 * w10;
     w16 = w24 * w16;
     w10 = w10 - w16;
@@ -469,9 +433,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     Yb[112] = w16;
     w16 = -w2;
     Yb[160] = w16;
-    Yb[208] = w1;
-    Yb[256] = w1;
-    Yb[304] = w1;
     w16 = w32 * w14;
     w3 = w11 * w25;
     w16 = w16 + w3;
@@ -493,9 +454,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w23 = -w23;
     Yb[113] = w23;
     Yb[161] = w33;
-    Yb[209] = w1;
-    Yb[257] = w1;
-    Yb[305] = w1;
     w33 = w10 * w25;
     w23 = w32 * w16;
     w33 = w33 - w23;
@@ -529,9 +487,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     Yb[114] = w40;
     w22 = w22 - w37;
     Yb[162] = w22;
-    Yb[210] = w1;
-    Yb[258] = w1;
-    Yb[306] = w1;
     w22 = w10 * w14;
     w16 = w11 * w16;
     w22 = w22 + w16;
@@ -566,9 +521,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w37 = w11 * w32;
     w37 = w10 + w37;
     Yb[163] = w37;
-    Yb[211] = w1;
-    Yb[259] = w1;
-    Yb[307] = w1;
     w37 = w31 * w25;
     w26 = w9 * w14;
     w37 = w37 - w26;
@@ -594,9 +546,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w41 = w11 * w12;
     w41 = w41 - w9;
     Yb[164] = w41;
-    Yb[212] = w1;
-    Yb[260] = w1;
-    Yb[308] = w1;
     w41 = w31 * w14;
     w16 = w11 * w16;
     w41 = w41 + w16;
@@ -608,26 +557,17 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w22 = w11 * w22;
     Yb[117] = w22;
     Yb[165] = w31;
-    Yb[213] = w1;
-    Yb[261] = w1;
-    Yb[309] = w1;
-    w22 = q[4];
-    w41 = cos(w22);
-    work[5] = w41;
+    w41 = cosine[3];
     w3 = w41 * w12;
-    w22 = sin(w22);
-    work[6] = w22;
+    w22 = sine[3];
     w16 = w22 * w11;
     w3 = w3 + w16;
-    work[7] = w3;
     w11 = w41 * w11;
     w12 = w22 * w12;
     w11 = w11 - w12;
     w12 = w3 * w11;
     w16 = qdd[4];
-    work[8] = w16;
     w9 = w9 + w16;
-    work[9] = w9;
     w33 = w12 + w9;
     w37 = -0.045;
     w23 = w37 * w25;
@@ -640,7 +580,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w36 = w36 - w40;
     w40 = w22 * w36;
     w26 = w26 - w40;
-    work[10] = w26;
     w40 = w33 * w26;
     w42 = qd[4];
     w32 = w32 + w42;
@@ -653,7 +592,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w43 = w43 - w44;
     w45 = w37 * w14;
     w35 = w35 + w45;
-    work[11] = w35;
     w45 = w43 * w35;
     w29 = w37 * w29;
     w18 = w23 * w18;
@@ -666,7 +604,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w2 = w2 - w6;
     w6 = w22 * w2;
     w29 = w29 - w6;
-    work[12] = w29;
     w6 = w29 * w25;
     w45 = w45 + w6;
     w40 = w40 - w45;
@@ -676,25 +613,21 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w36 = w41 * w36;
     w13 = w22 * w13;
     w36 = w36 + w13;
-    work[13] = w36;
     w13 = w39 * w36;
     w40 = w40 - w13;
     w34 = w37 * w34;
     w38 = w23 * w38;
     w34 = w34 - w38;
     w34 = w34 - w5;
-    work[14] = w34;
     w5 = w41 * w14;
     w38 = w22 * w4;
     w5 = w5 + w38;
-    work[15] = w5;
     w38 = w34 * w5;
     w40 = w40 + w38;
     Yb[22] = w40;
     w40 = w29 * w20;
     w38 = w37 * w15;
     w17 = w17 + w38;
-    work[16] = w17;
     w38 = w43 * w17;
     w40 = w40 - w38;
     w38 = w37 * w20;
@@ -706,19 +639,16 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w8 = w8 - w13;
     w13 = w22 * w8;
     w38 = w38 - w13;
-    work[17] = w38;
     w13 = w33 * w38;
     w40 = w40 + w13;
     w8 = w41 * w8;
     w21 = w22 * w21;
     w8 = w8 + w21;
-    work[18] = w8;
     w21 = w39 * w8;
     w40 = w40 - w21;
     w21 = w41 * w15;
     w13 = w22 * w0;
     w21 = w21 - w13;
-    work[19] = w21;
     w13 = w34 * w21;
     w40 = w40 + w13;
     Yb[70] = w40;
@@ -728,38 +658,30 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w18 = w23 * w24;
     w13 = w13 - w18;
     w18 = w41 * w13;
-    work[20] = w18;
     w46 = w33 * w18;
     w40 = w40 + w46;
     w13 = w22 * w13;
-    work[21] = w13;
     w46 = w39 * w13;
     w40 = w40 - w46;
     w46 = w22 * w24;
-    work[22] = w46;
     w47 = w34 * w46;
     w40 = w40 + w47;
     Yb[118] = w40;
     w43 = w7 * w43;
     w23 = w23 * w22;
-    work[23] = w23;
     w33 = w33 * w23;
     w43 = w43 + w33;
     w33 = 0.3;
     w33 = w33 * w41;
-    work[24] = w33;
     w39 = w39 * w33;
     w43 = w43 - w39;
     w39 = w34 * w41;
     w43 = w43 + w39;
     Yb[166] = w43;
     Yb[214] = w29;
-    Yb[262] = w1;
-    Yb[310] = w1;
     w2 = w41 * w2;
     w28 = w22 * w28;
     w2 = w2 + w28;
-    work[25] = w2;
     w28 = w2 * w25;
     w43 = w11 * w32;
     w10 = w41 * w10;
@@ -767,7 +689,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w10 = w10 + w31;
     w42 = w11 * w42;
     w10 = w10 + w42;
-    work[26] = w10;
     w43 = w43 + w10;
     w42 = w43 * w35;
     w28 = w28 - w42;
@@ -781,7 +702,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w14 = w22 * w14;
     w4 = w41 * w4;
     w14 = w14 - w4;
-    work[27] = w14;
     w4 = w34 * w14;
     w28 = w28 - w4;
     Yb[23] = w28;
@@ -795,7 +715,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w15 = w22 * w15;
     w0 = w41 * w0;
     w15 = w15 + w0;
-    work[28] = w15;
     w0 = w34 * w15;
     w28 = w28 - w0;
     Yb[71] = w28;
@@ -805,7 +724,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w0 = w0 + w4;
     w28 = w28 - w0;
     w24 = w41 * w24;
-    work[29] = w24;
     w0 = w34 * w24;
     w28 = w28 + w0;
     Yb[119] = w28;
@@ -819,8 +737,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     Yb[167] = w7;
     w7 = -w2;
     Yb[215] = w7;
-    Yb[263] = w1;
-    Yb[311] = w1;
     w7 = w11 * w25;
     w31 = w32 * w5;
     w7 = w7 + w31;
@@ -849,8 +765,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     Yb[168] = w28;
     w12 = -w12;
     Yb[216] = w12;
-    Yb[264] = w1;
-    Yb[312] = w1;
     w12 = w11 * w7;
     w28 = w10 * w5;
     w12 = w12 + w28;
@@ -895,8 +809,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     Yb[169] = w12;
     w42 = w42 - w45;
     Yb[217] = w42;
-    Yb[265] = w1;
-    Yb[313] = w1;
     w7 = w32 * w7;
     w42 = w10 * w25;
     w7 = w7 - w42;
@@ -942,8 +854,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w43 = w32 * w11;
     w43 = w10 - w43;
     Yb[218] = w43;
-    Yb[266] = w1;
-    Yb[314] = w1;
     w43 = w9 * w5;
     w45 = w44 * w25;
     w43 = w43 - w45;
@@ -977,8 +887,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w43 = w32 * w3;
     w43 = w44 + w43;
     Yb[219] = w43;
-    Yb[267] = w1;
-    Yb[315] = w1;
     w42 = w32 * w42;
     w43 = w9 * w25;
     w42 = w42 - w43;
@@ -994,69 +902,34 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part0(const double *
     w7 = w32 * w7;
     Yb[172] = w7;
     Yb[220] = w9;
-    Yb[268] = w1;
-    Yb[316] = w1;
-    w7 = q[5];
-    w42 = cos(w7);
-    work[30] = w42;
+    w42 = cosine[4];
     w6 = w42 * w3;
-    w7 = sin(w7);
-    work[31] = w7;
+    w7 = sine[4];
     w31 = w7 * w32;
     w6 = w6 - w31;
-    work[32] = w6;
     w31 = qd[5];
-    work[33] = w31;
     w11 = w11 + w31;
-    work[34] = w11;
     w43 = w6 * w11;
     w39 = w42 * w9;
     w4 = w7 * w10;
     w39 = w39 + w4;
     w4 = w6 * w31;
     w39 = w39 + w4;
-    work[35] = w39;
     w43 = w43 + w39;
-    work[36] = w43;
     w4 = w43 * w26;
-    work[37] = w4;
     w0 = qdd[5];
-    work[38] = w0;
     w44 = w44 + w0;
-    work[39] = w44;
     w32 = w42 * w32;
-    work[40] = w32;
-}
-
-/* wam7_drives_base_regressor, part 2 of 2. */
-static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part1(const double *q, const double *qd, const double *qdd, double *Yb, double *work)
-{
-    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
-    double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
-    double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
-    double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59;
-    double w60;
-    w7 = work[31];
-    w3 = work[7];
     w3 = w7 * w3;
-    w32 = work[40];
     w32 = w32 + w3;
-    w6 = work[32];
     w3 = w6 * w32;
-    w44 = work[39];
     w28 = w44 - w3;
-    w42 = work[30];
-    w35 = work[11];
     w45 = w42 * w35;
-    w36 = work[13];
     w12 = w7 * w36;
     w45 = w45 - w12;
     w12 = w28 * w45;
-    w4 = work[37];
     w4 = w4 + w12;
     w12 = w32 * w32;
-    w11 = work[34];
     w40 = w11 * w11;
     w47 = w12 + w40;
     w35 = w7 * w35;
@@ -1064,29 +937,19 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part1(const double *
     w35 = w35 + w36;
     w36 = w47 * w35;
     w4 = w4 - w36;
-    w34 = work[14];
     w36 = w42 * w34;
-    w2 = work[25];
     w48 = w7 * w2;
     w36 = w36 - w48;
-    w5 = work[15];
     w48 = w36 * w5;
     w4 = w4 + w48;
-    w25 = work[3];
     w48 = w42 * w25;
-    w14 = work[27];
     w49 = w7 * w14;
     w48 = w48 - w49;
-    w29 = work[12];
     w49 = w29 * w48;
     w4 = w4 - w49;
     Yb[29] = w4;
-    w43 = work[36];
-    w38 = work[17];
     w4 = w43 * w38;
-    w17 = work[16];
     w49 = w42 * w17;
-    w8 = work[18];
     w50 = w7 * w8;
     w49 = w49 - w50;
     w50 = w28 * w49;
@@ -1096,42 +959,31 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part1(const double *
     w17 = w17 + w8;
     w8 = w47 * w17;
     w4 = w4 - w8;
-    w21 = work[19];
     w8 = w36 * w21;
     w4 = w4 + w8;
-    w20 = work[4];
     w8 = w42 * w20;
-    w15 = work[28];
     w50 = w7 * w15;
     w8 = w8 + w50;
     w50 = w29 * w8;
     w4 = w4 + w50;
     Yb[77] = w4;
-    w18 = work[20];
     w4 = w43 * w18;
-    w13 = work[21];
     w50 = w7 * w13;
     w51 = w28 * w50;
     w4 = w4 - w51;
     w13 = w42 * w13;
     w51 = w47 * w13;
     w4 = w4 - w51;
-    w46 = work[22];
     w51 = w36 * w46;
     w4 = w4 + w51;
-    w24 = work[29];
     w51 = w7 * w24;
-    w19 = work[1];
     w52 = w42 * w19;
     w51 = w51 - w52;
     w52 = w29 * w51;
     w4 = w4 - w52;
     Yb[125] = w4;
-    w23 = work[23];
     w43 = w43 * w23;
-    w37 = -0.045;
     w4 = w37 * w42;
-    w33 = work[24];
     w52 = w7 * w33;
     w4 = w4 - w52;
     w28 = w28 * w4;
@@ -1141,10 +993,8 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part1(const double *
     w37 = w37 + w33;
     w47 = w47 * w37;
     w43 = w43 - w47;
-    w41 = work[5];
     w47 = w36 * w41;
     w43 = w43 + w47;
-    w22 = work[6];
     w47 = w7 * w22;
     w33 = w29 * w47;
     w43 = w43 + w33;
@@ -1152,19 +1002,13 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part1(const double *
     w43 = w29 * w42;
     Yb[221] = w43;
     Yb[269] = w36;
-    w1 = 0.0;
-    Yb[317] = w1;
-    w10 = work[26];
     w10 = w42 * w10;
-    w9 = work[9];
     w9 = w7 * w9;
     w10 = w10 - w9;
-    w31 = work[33];
     w31 = w32 * w31;
     w10 = w10 - w31;
     w31 = w32 * w11;
     w31 = w10 - w31;
-    w26 = work[10];
     w9 = w31 * w26;
     w43 = w6 * w6;
     w40 = w43 + w40;
@@ -1226,7 +1070,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part1(const double *
     Yb[222] = w9;
     w9 = -w2;
     Yb[270] = w9;
-    Yb[318] = w1;
     w9 = w32 * w5;
     w24 = w11 * w48;
     w9 = w9 + w24;
@@ -1262,7 +1105,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part1(const double *
     w28 = -w28;
     Yb[223] = w28;
     Yb[271] = w3;
-    Yb[319] = w1;
     w3 = w10 * w48;
     w28 = w32 * w9;
     w3 = w3 - w28;
@@ -1271,7 +1113,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part1(const double *
     w28 = w28 - w52;
     w52 = w6 * w28;
     w3 = w3 + w52;
-    w39 = work[35];
     w52 = w39 * w25;
     w3 = w3 - w52;
     Yb[32] = w3;
@@ -1319,7 +1160,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part1(const double *
     Yb[224] = w54;
     w43 = w43 - w12;
     Yb[272] = w43;
-    Yb[320] = w1;
     w43 = w10 * w5;
     w9 = w11 * w9;
     w43 = w43 + w9;
@@ -1376,7 +1216,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part1(const double *
     w12 = w11 * w32;
     w12 = w10 + w12;
     Yb[273] = w12;
-    Yb[321] = w1;
     w12 = w44 * w48;
     w34 = w39 * w5;
     w12 = w12 - w34;
@@ -1418,7 +1257,6 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part1(const double *
     w55 = w11 * w6;
     w55 = w55 - w39;
     Yb[274] = w55;
-    Yb[322] = w1;
     w55 = w44 * w5;
     w9 = w11 * w9;
     w55 = w55 - w9;
@@ -1438,11 +1276,9 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part1(const double *
     w43 = w11 * w43;
     Yb[227] = w43;
     Yb[275] = w44;
-    Yb[323] = w1;
-    w43 = q[6];
-    w55 = cos(w43);
+    w55 = cosine[5];
     w14 = w55 * w6;
-    w43 = sin(w43);
+    w43 = sine[5];
     w20 = w43 * w11;
     w14 = w14 + w20;
     w11 = w55 * w11;
@@ -1917,52 +1753,152 @@ static WAM7_DRIVES_NOINLINE void wam7_drives_base_regressor_part1(const double *
     w32 = w32 * w36;
     Yb[282] = w32;
     Yb[330] = w39;
-    Yb[43] = w1;
-    Yb[91] = w1;
-    w27 = work[0];
     Yb[139] = w27;
-    Yb[187] = w1;
-    Yb[235] = w1;
-    Yb[283] = w1;
-    Yb[331] = w1;
-    Yb[44] = w1;
-    Yb[92] = w1;
-    Yb[140] = w1;
-    w30 = work[2];
     Yb[188] = w30;
-    Yb[236] = w1;
-    Yb[284] = w1;
-    Yb[332] = w1;
-    Yb[45] = w1;
-    Yb[93] = w1;
-    Yb[141] = w1;
-    Yb[189] = w1;
-    w16 = work[8];
     Yb[237] = w16;
-    Yb[285] = w1;
-    Yb[333] = w1;
-    Yb[46] = w1;
-    Yb[94] = w1;
-    Yb[142] = w1;
-    Yb[190] = w1;
-    Yb[238] = w1;
-    w0 = work[38];
     Yb[286] = w0;
-    Yb[334] = w1;
-    Yb[47] = w1;
-    Yb[95] = w1;
-    Yb[143] = w1;
-    Yb[191] = w1;
-    Yb[239] = w1;
-    Yb[287] = w1;
     Yb[335] = w20;
-}
-
-/* Yb(q, qd, qdd): tau = Yb beta, beta = the base parameters.
- * Operations: 570 add, 6 cos, 870 mul, 17 neg, 6 sin */
-void wam7_drives_base_regressor(const double *q, const double *qd, const double *qdd, double *Yb)
-{
-    double work[41]; /* values one part computes and a later one reads */
-    wam7_drives_base_regressor_part0(q, qd, qdd, Yb, work);
-    wam7_drives_base_regressor_part1(q, qd, qdd, Yb, work);
+    Yb[1] = 0.0;
+    Yb[2] = 0.0;
+    Yb[43] = 0.0;
+    Yb[44] = 0.0;
+    Yb[45] = 0.0;
+    Yb[46] = 0.0;
+    Yb[47] = 0.0;
+    Yb[48] = 0.0;
+    Yb[91] = 0.0;
+    Yb[92] = 0.0;
+    Yb[93] = 0.0;
+    Yb[94] = 0.0;
+    Yb[95] = 0.0;
+    Yb[96] = 0.0;
+    Yb[97] = 0.0;
+    Yb[98] = 0.0;
+    Yb[99] = 0.0;
+    Yb[100] = 0.0;
+    Yb[101] = 0.0;
+    Yb[102] = 0.0;
+    Yb[103] = 0.0;
+    Yb[140] = 0.0;
+    Yb[141] = 0.0;
+    Yb[142] = 0.0;
+    Yb[143] = 0.0;
+    Yb[144] = 0.0;
+    Yb[145] = 0.0;
+    Yb[146] = 0.0;
+    Yb[147] = 0.0;
+    Yb[148] = 0.0;
+    Yb[149] = 0.0;
+    Yb[150] = 0.0;
+    Yb[151] = 0.0;
+    Yb[152] = 0.0;
+    Yb[153] = 0.0;
+    Yb[154] = 0.0;
+    Yb[155] = 0.0;
+    Yb[156] = 0.0;
+    Yb[157] = 0.0;
+    Yb[158] = 0.0;
+    Yb[187] = 0.0;
+    Yb[189] = 0.0;
+    Yb[190] = 0.0;
+    Yb[191] = 0.0;
+    Yb[192] = 0.0;
+    Yb[193] = 0.0;
+    Yb[194] = 0.0;
+    Yb[195] = 0.0;
+    Yb[196] = 0.0;
+    Yb[197] = 0.0;
+    Yb[198] = 0.0;
+    Yb[199] = 0.0;
+    Yb[200] = 0.0;
+    Yb[201] = 0.0;
+    Yb[202] = 0.0;
+    Yb[203] = 0.0;
+    Yb[204] = 0.0;
+    Yb[205] = 0.0;
+    Yb[206] = 0.0;
+    Yb[207] = 0.0;
+    Yb[208] = 0.0;
+    Yb[209] = 0.0;
+    Yb[210] = 0.0;
+    Yb[211] = 0.0;
+    Yb[212] = 0.0;
+    Yb[213] = 0.0;
+    Yb[235] = 0.0;
+    Yb[236] = 0.0;
+    Yb[238] = 0.0;
+    Yb[239] = 0.0;
+    Yb[240] = 0.0;
+    Yb[241] = 0.0;
+    Yb[242] = 0.0;
+    Yb[243] = 0.0;
+    Yb[244] = 0.0;
+    Yb[245] = 0.0;
+    Yb[246] = 0.0;
+    Yb[247] = 0.0;
+    Yb[248] = 0.0;
+    Yb[249] = 0.0;
+    Yb[250] = 0.0;
+    Yb[251] = 0.0;
+    Yb[252] = 0.0;
+    Yb[253] = 0.0;
+    Yb[254] = 0.0;
+    Yb[255] = 0.0;
+    Yb[256] = 0.0;
+    Yb[257] = 0.0;
+    Yb[258] = 0.0;
+    Yb[259] = 0.0;
+    Yb[260] = 0.0;
+    Yb[261] = 0.0;
+    Yb[262] = 0.0;
+    Yb[263] = 0.0;
+    Yb[264] = 0.0;
+    Yb[265] = 0.0;
+    Yb[266] = 0.0;
+    Yb[267] = 0.0;
+    Yb[268] = 0.0;
+    Yb[283] = 0.0;
+    Yb[284] = 0.0;
+    Yb[285] = 0.0;
+    Yb[287] = 0.0;
+    Yb[288] = 0.0;
+    Yb[289] = 0.0;
+    Yb[290] = 0.0;
+    Yb[291] = 0.0;
+    Yb[292] = 0.0;
+    Yb[293] = 0.0;
+    Yb[294] = 0.0;
+    Yb[295] = 0.0;
+    Yb[296] = 0.0;
+    Yb[297] = 0.0;
+    Yb[298] = 0.0;
+    Yb[299] = 0.0;
+    Yb[300] = 0.0;
+    Yb[301] = 0.0;
+    Yb[302] = 0.0;
+    Yb[303] = 0.0;
+    Yb[304] = 0.0;
+    Yb[305] = 0.0;
+    Yb[306] = 0.0;
+    Yb[307] = 0.0;
+    Yb[308] = 0.0;
+    Yb[309] = 0.0;
+    Yb[310] = 0.0;
+    Yb[311] = 0.0;
+    Yb[312] = 0.0;
+    Yb[313] = 0.0;
+    Yb[314] = 0.0;
+    Yb[315] = 0.0;
+    Yb[316] = 0.0;
+    Yb[317] = 0.0;
+    Yb[318] = 0.0;
+    Yb[319] = 0.0;
+    Yb[320] = 0.0;
+    Yb[321] = 0.0;
+    Yb[322] = 0.0;
+    Yb[323] = 0.0;
+    Yb[331] = 0.0;
+    Yb[332] = 0.0;
+    Yb[333] = 0.0;
+    Yb[334] = 0.0;
 }

@@ -11,7 +11,7 @@
  * Gravity: (0.0, 0.0, -9.81) m/s^2 in the base frame.
  * C99, straight-line code: no allocation, no global or static state, reentrant.
  * Defined in these translation units (compile every .c of this folder; manifest.json: sources):
- *     wam7_drives_dynamics.c: mass_matrix, coriolis, gravity, inverse_dynamics
+ *     wam7_drives_dynamics.c: mass_matrix, coriolis, gravity, bias, inverse_dynamics
  *     wam7_drives_coriolis_matrix.c: coriolis_matrix
  *     wam7_drives_regressor.c: regressor
  *     wam7_drives_base_regressor.c: base_regressor
@@ -52,6 +52,9 @@ void wam7_drives_coriolis(const double *q, const double *qd, double *V);
 
 /* G(q): gravity torques (thesis eq. 22, errata sign). */
 void wam7_drives_gravity(const double *q, double *G);
+
+/* V(q, qd) + G(q): Coriolis, centripetal and gravity torques in one pass (Pinocchio's nonLinearEffects). */
+void wam7_drives_bias(const double *q, const double *qd, double *bias);
 
 /* tau = M(q) qdd + V(q, qd) + G(q), M with the rotor inertias (thesis eq. 18). */
 void wam7_drives_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *tau);
