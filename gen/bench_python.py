@@ -7,8 +7,8 @@ Per robot and function:
   returned), and with out=; the argument checks (shape, dtype, contiguity, finiteness) are in
   the figure, and `check` is what the finiteness check costs (against a build without it);
 - batched: calls on N states in all, ns per state, on one thread and on two;
-- Pinocchio: pin.rnea, crba, nonLinearEffects of a zero-gravity copy of the model (= V),
-  computeGeneralizedGravity, computeCoriolisMatrix and computeJointTorqueRegressor on the model
+- Pinocchio: pin.rnea, crba, nonLinearEffects of a zero-gravity copy of the model (= V) and of
+  the model (= V + G, our bias), computeGeneralizedGravity, computeCoriolisMatrix and computeJointTorqueRegressor on the model
   of the C table (gen.bench_models), one call, and a Python loop over the same N states
   (`for q, qd, qdd in states: pin.rnea(...)`); the regressors, whose parameters belong to
   different frames on the two sides, are checked as Y pi = tau;
@@ -43,6 +43,7 @@ PINOCCHIO_CALLS = {
     "mass_matrix": "pin.crba(model, data, q)",
     "coriolis": "pin.nonLinearEffects(free, free_data, q, qd)",
     "gravity": "pin.computeGeneralizedGravity(model, data, q)",
+    "bias": "pin.nonLinearEffects(model, data, q, qd)",
     "inverse_dynamics": "pin.rnea(model, data, q, qd, qdd)",
     "coriolis_matrix": "pin.computeCoriolisMatrix(model, data, q, qd)",
     "regressor": "pin.computeJointTorqueRegressor(model, data, q, qd, qdd)",

@@ -156,8 +156,7 @@ def build_model(robot: Robot, runtime_parameters: bool = False, strict: bool = F
         for quantity, expressions in _base_frame_factors(robot, p, symbols, drives, q, qd, qdd).items():
             args = arguments(quantity)
             factors[quantity] = ca.Function(
-                f"{prefix}_{quantity}_factors", [value for _, value in args],
-                [ca.cse(ca.densify(ca.SX(value))) for value in expressions.values()],
+                f"{prefix}_{quantity}_factors", [value for _, value in args], _cse_together(list(expressions.values())),
                 [name for name, _ in args], list(expressions))
     parameters = [values] if runtime_parameters else []
     warnings = robot.warnings + singular_mass_matrix(robot, lambda q: functions["mass_matrix"](q, *parameters))
@@ -195,6 +194,18 @@ def _recursive_quantities(robot: Robot, p: list[Any], drives: bool, q: ca.SX, qd
         "inverse_dynamics": ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd_list, qdd_list, gravity, rotor)),
         "coriolis_matrix": _matrix(recursive.coriolis_matrix(states, bodies, qd_list)),
     }
+
+
+def _cse_together(expressions: list[ca.SX]) -> list[ca.SX]:
+    """The expressions, dense, common subexpressions eliminated across all of them."""
+    dense = [ca.densify(ca.SX(expression)) for expression in expressions]
+    flat = ca.cse(ca.vertcat(*[ca.vec(expression) for expression in dense]))
+    result, start = [], 0
+    for expression in dense:
+        size = expression.numel()
+        result.append(ca.reshape(flat[start:start + size], expression.size1(), expression.size2()))
+        start += size
+    return result
 
 
 def _base_frame_factors(robot: Robot, p: list[Any], symbols: list[ca.SX], drives: bool, q: ca.SX, qd: ca.SX,

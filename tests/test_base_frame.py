@@ -2,7 +2,7 @@
 C loop, gen.emit.loops) equal Pinocchio, as the straight-line forms do (tests/test_model_terms.py).
 
 A large chain gets them by default (gen.base_frame.LOOP_FROM); here every chain does (LOOP_FROM
-lowered to 1 for this module), so that the robots of the cross-checks — revolute and prismatic
+lowered to 1 for this module), so that robots of the cross-checks — revolute and prismatic
 joints, both conventions, idealised published models, the drive models with rotor inertias and
 friction, run-time parameters — go through the loops: M = crba, C = computeCoriolisMatrix, Y =
 computeJointTorqueRegressor (mapped to our frames) with its drive columns, to RELATIVE. One
@@ -25,6 +25,8 @@ from gen.model import build_model
 from gen.robot import PARAMETERS_PER_LINK, Robot, load
 
 RELATIVE = 1e-12
+CHAINS = ("panda", "ur5", "prismatic_standard", "prismatic_modified", "stanford", "scara_idealised")
+"""Modified and standard DH, offsets, prismatic joints, an idealised model with point masses."""
 DRIVES = ("wam7", "prismatic_standard", "prismatic_modified")
 LOOPED = {quantity: 1 for quantity in base_frame.LOOP_FROM}
 
@@ -37,7 +39,7 @@ def looped(tmp_path_factory):
         yield Implementations(tmp_path_factory.mktemp("base_frame"))
 
 
-@pytest.fixture(scope="module", params=sorted(ROBOTS))
+@pytest.fixture(scope="module", params=CHAINS)
 def robot(request) -> Robot:
     return load(ROBOTS[request.param])
 

@@ -17,22 +17,23 @@ from gen.robot import load
 
 
 def test_bench_runs_and_prints_the_table(tmp_path):
-    command = [sys.executable, "-m", "gen.bench", "--robots", "wam7", "--skip-pinocchio",
+    command = [sys.executable, "-m", "gen.bench", "--robots", "wam7", "--random-ndof", "--skip-pinocchio",
                "--skip-generation", "--calls", "2000", "--repeats", "1", "--states", "10",
                "--valgrind-calls", "200", "--skip-python", "--skip-scale", "--build-dir", str(tmp_path)]
     result = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     rows = [line.split() for line in result.stdout.splitlines() if line.startswith("wam7")]
-    functions = ["inverse_dynamics", "mass_matrix", "coriolis", "gravity", "coriolis_matrix", "regressor", "base_regressor"]
+    functions = ["inverse_dynamics", "mass_matrix", "coriolis", "gravity", "bias", "coriolis_matrix", "regressor",
+                 "base_regressor"]
     assert [(row[0], row[1]) for row in rows] == (
-        [("wam7", f) for f in functions] + [("wam7_trace", f) for f in functions[:4]]
+        [("wam7", f) for f in functions] + [("wam7_trace", f) for f in functions[:5]]
         + [("wam7_drives", f) for f in functions[:2]])
     for row in rows:
         model = build_model(load("wam7"), drives=row[0] == "wam7_drives",
                             derivation="trace" if row[0] == "wam7_trace" else "recursive")
         counts = count_operations(model.functions[row[1]])
         assert row[2] == f"{counts['mul']}/{counts['add']}"
-    assert all(float(row[6]) > 0 for row in rows), "callgrind instruction counts missing"
+    assert all(row[4:6] == ["-", "-"] and float(row[6]) > 0 for row in rows), "callgrind instruction counts missing"
 
 
 def test_bench_prints_the_scale_table(tmp_path):
@@ -67,6 +68,6 @@ def test_bench_prints_the_python_table(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "planar2: max relative difference of ours to Pinocchio and CasADi" in result.stdout
     rows = [line.split() for line in result.stdout.splitlines() if line.startswith("planar2 ")]
-    assert [row[1] for row in rows] == ["mass_matrix", "coriolis", "gravity", "inverse_dynamics", "coriolis_matrix",
-                                        "regressor"]
+    assert [row[1] for row in rows] == ["mass_matrix", "coriolis", "gravity", "bias", "inverse_dynamics",
+                                        "coriolis_matrix", "regressor"]
     assert all(len(row) >= 14 and all(float(value) > 0 for value in row[5:8]) for row in rows)

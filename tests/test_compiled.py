@@ -81,6 +81,20 @@ def test_batched_calls_equal_single_calls_bit_for_bit(dynamics):
             np.testing.assert_array_equal(kernel(*inputs, threads=threads), expected)
 
 
+@pytest.mark.parametrize("folder", ["wam7", "wam7_params", "wam7_drives", "panda", "planar1"])
+def test_bias_is_coriolis_plus_gravity_single_and_batched(folder, build_dir):
+    """NAME_bias(q, qd) = V + G = tau(q, qd, 0) to 1e-12 of its scale, one state at a time and
+    batched (p: one per state), in every variant of the shipped folders."""
+    dynamics = CompiledDynamics.load(GENERATED_DIR / folder, build_dir=build_dir)
+    inputs = batch_inputs(dynamics, "bias", STATES, seed=11)
+    q, qd, p = inputs[0], inputs[1], inputs[2:]
+    expected = dynamics.coriolis(q, qd, *p) + dynamics.gravity(q, *p)
+    scale = np.abs(expected).max()
+    for bias in (dynamics.bias(q, qd, *p), single_calls(dynamics.bias, inputs)):
+        np.testing.assert_allclose(bias, expected, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(bias, dynamics.inverse_dynamics(q, qd, np.zeros_like(q), *p), rtol=0, atol=1e-12 * scale)
+
+
 def test_an_unbatched_input_is_used_for_every_state(build_dir):
     dynamics = CompiledDynamics.load(GENERATED_DIR / "wam7_params", build_dir=build_dir)
     q, qd, qdd, p = batch_inputs(dynamics, "inverse_dynamics", STATES, seed=2)

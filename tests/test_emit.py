@@ -218,7 +218,7 @@ def test_source_has_no_global_or_static_data(generated, tmp_path):
             top_level = [line for line in source.splitlines()
                          if line and not line.startswith((" ", "/*", " *", "#", "{", "}"))]
             assert all(line.startswith((f"void {name}_", f"static {name.upper()}_NOINLINE void {name}_",
-                                        f"{name.upper()}_NOINLINE void {name}_", f"static void {name}_sincos("))
+                                        f"{name.upper()}_NOINLINE void {name}_", f"static inline void {name}_sincos("))
                        for line in top_level)
             assert all(line.endswith(")") or re.fullmatch(rf"void {name}_\w+_part\d+\(.*\);", line) for line in top_level)
             code = [line for line in source.splitlines() if not line.lstrip().startswith(("/*", "*"))]

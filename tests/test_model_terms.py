@@ -28,7 +28,7 @@ from test_against_pinocchio import ROBOTS, STATES, Implementations, assert_agree
 from gen.drives import drive_kinds, parameter_names
 from gen.robot import PARAMETERS_PER_LINK, Robot, load
 
-RELATIVE = 1e-10
+RELATIVE = 1e-12
 BACKENDS = ("casadi", "c")
 DRIVES = ("wam7", "prismatic_standard", "prismatic_modified")  # robot files with drive data
 

@@ -29,19 +29,20 @@ RELATIVE = 1e-10
 
 
 def trace_functions(robot):
-    """gen.trace's M, V, G, tau as CasADi Functions of (q, qd, qdd, p)."""
+    """gen.trace's M, V, G, V + G and tau as CasADi Functions of (q, qd, qdd, p)."""
     n = robot.ndof
     q, qd, qdd = (ca.SX.sym(name, n) for name in ("q", "qd", "qdd"))
     p = ca.SX.sym("p", 10 * n)
     m = trace.mass_matrix(robot, q, p, CASADI)
     v = trace.coriolis(robot, q, qd, p, CASADI)
     g = trace.gravity(robot, q, p, CASADI)
-    outputs = {"mass_matrix": m, "coriolis": v, "gravity": g, "inverse_dynamics": m @ qdd + v + g}
+    outputs = {"mass_matrix": m, "coriolis": v, "gravity": g, "bias": v + g, "inverse_dynamics": m @ qdd + v + g}
     return {k: ca.Function(f"trace_{k}", [q, qd, qdd, p], [e]) for k, e in outputs.items()}
 
 
 def arguments(quantity, q, qd, qdd):
-    return {"mass_matrix": [q], "coriolis": [q, qd], "gravity": [q], "inverse_dynamics": [q, qd, qdd]}[quantity]
+    return {"mass_matrix": [q], "coriolis": [q, qd], "gravity": [q], "bias": [q, qd],
+            "inverse_dynamics": [q, qd, qdd]}[quantity]
 
 
 def assert_close(ours, reference, what):
@@ -79,10 +80,10 @@ def test_function_interface(runtime_parameters):
     robot = load("wam7")
     model = build_model(robot, runtime_parameters)
     n, prefix = robot.ndof, "wam7_params" if runtime_parameters else "wam7"
-    expected_inputs = {"mass_matrix": ["q"], "coriolis": ["q", "qd"], "gravity": ["q"],
+    expected_inputs = {"mass_matrix": ["q"], "coriolis": ["q", "qd"], "gravity": ["q"], "bias": ["q", "qd"],
                        "inverse_dynamics": ["q", "qd", "qdd"], "coriolis_matrix": ["q", "qd"],
                        "regressor": ["q", "qd", "qdd"], "base_regressor": ["q", "qd", "qdd"]}
-    outputs = {"mass_matrix": ("M", (n, n)), "coriolis": ("V", (n, 1)), "gravity": ("G", (n, 1)),
+    outputs = {"mass_matrix": ("M", (n, n)), "coriolis": ("V", (n, 1)), "gravity": ("G", (n, 1)), "bias": ("bias", (n, 1)),
                "inverse_dynamics": ("tau", (n, 1)), "coriolis_matrix": ("C", (n, n)), "regressor": ("Y", (n, 10 * n)),
                "base_regressor": ("Yb", (n, 43))}
     assert list(model.functions) == [*QUANTITIES, *TERMS[:3]] and model.name == prefix

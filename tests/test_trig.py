@@ -135,7 +135,7 @@ def test_every_function_takes_each_sine_and_cosine_once(name):
     operations = json.loads((folder / "manifest.json").read_text())["operations"]
     for file in json.loads((folder / "manifest.json").read_text())["sources"]:
         source = re.sub(r"/\*.*?\*/", "", (folder / file).read_text(), flags=re.DOTALL)
-        before, helper, after = source.partition(f"static void {name}_sincos(")
+        before, helper, after = source.partition(f"static inline void {name}_sincos(")
         rest = before + after.split("\n}\n", 1)[-1] if helper else source
         assert not re.search(r"\b(sin|cos)\(", rest), file
         for quantity, body in re.findall(rf"^void {name}_(\w+)\(.*?\)\n\{{\n(.*?)^\}}$", source, re.MULTILINE | re.DOTALL):

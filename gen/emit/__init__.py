@@ -1,8 +1,10 @@
 """Emission, the last pipeline stage: a SymbolicModel -> generated/NAME/ with
 
-- NAME_dynamics.h, NAME_dynamics.c and NAME_<term>.c: C99 from templates/ (gen.emit.c_code; a
-  long function in parts of bounded size, gen.emit.split; the dynamics core in NAME_dynamics.c,
-  each model term in a translation unit of its own, and a unit of bounded size, gen.emit.units),
+- NAME_dynamics.h, NAME_dynamics.c and NAME_<term>.c: C99 from templates/ (gen.emit.c_code; each
+  joint's sine and cosine computed once per call, gen.emit.trig; a large chain's M, C and Y as
+  loops over base-frame factors, gen.base_frame and gen.emit.loops; a long function in parts of
+  bounded size, gen.emit.split; the dynamics core in NAME_dynamics.c, each model term in a
+  translation unit of its own, and a unit of bounded size, gen.emit.units),
 - NAME_controller.h / NAME_controller.c: the CT / RC controller over them (gen.emit.controller),
 - NAME_<quantity>.casadi: each CasADi Function, saved with Function.save,
 - manifest.json, written last: generator version, robot-file hash, DOF, variant (derivation,

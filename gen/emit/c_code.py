@@ -260,6 +260,7 @@ def render(
         nbase=base.count if base else 0,
         lanes=LANES,
         reduction_limit=repr(REDUCTION_LIMIT),
+        looped=[f"{prefix}_{quantity}" for quantity in model.factors if quantity in model.functions],
     )
     environment = _environment()
     header = environment.get_template("dynamics.h.j2").render(context)

@@ -14,7 +14,7 @@
  * every lane runs the same IEEE operations, so the bits do not depend on the CPU. x = k pi/2 + r
  * (pi/2 in three parts, Cody-Waite), fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4],
  * placed by k mod 4; |x| > 100000.0, infinities and NaN: the C library (gen/emit/trig.py). */
-static void wam7_sincos(int count, const double *angle, double *sine, double *cosine)
+static inline void wam7_sincos(int count, const double *angle, double *sine, double *cosine)
 {
     int i;
     double outside = 0.0;
