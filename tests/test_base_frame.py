@@ -21,7 +21,6 @@ from test_model_terms import (assert_relative, coriolis_matrices, drive_values, 
 from gen import base_frame
 from gen.bench_models import random_robot_file
 from gen.emit import emit
-from gen.model import build_model
 from gen.robot import PARAMETERS_PER_LINK, Robot, load
 
 RELATIVE = 1e-12
@@ -51,14 +50,20 @@ def test_every_looped_term_is_emitted_as_a_loop(looped):
         assert f"/* wam7_{quantity} in the base frame: dot products of the factors" in source, quantity
 
 
-def test_mass_matrix_coriolis_matrix_and_regressor_equal_pinocchio(robot, looped):
-    states = random_states(robot, seed=31)
+def assert_terms_equal_pinocchio(ours: Implementations, robot: Robot, seed: int) -> None:
+    """Our compiled M, C and Y of `robot` = crba, computeCoriolisMatrix and
+    computeJointTorqueRegressor (mapped to our frames) at random states, to RELATIVE."""
+    states = random_states(robot, seed=seed)
     model = pinocchio_model(robot)
     for quantity, algorithm, frames in (("mass_matrix", mass_matrices, None), ("coriolis_matrix", coriolis_matrices, None),
                                         ("regressor", regressors, pinocchio_frames(robot))):
         reference = pinocchio_each(model, states, algorithm)
-        assert_relative(looped.evaluate("c", robot, quantity, states), reference if frames is None else reference @ frames,
+        assert_relative(ours.evaluate("c", robot, quantity, states), reference if frames is None else reference @ frames,
                         f"{robot.name} base-frame {quantity}", RELATIVE)
+
+
+def test_mass_matrix_coriolis_matrix_and_regressor_equal_pinocchio(robot, looped):
+    assert_terms_equal_pinocchio(looped, robot, seed=31)
 
 
 @pytest.mark.parametrize("name", DRIVES)
@@ -88,14 +93,7 @@ def test_a_random_16_dof_chain_at_the_default_thresholds_equals_pinocchio(tmp_pa
     path = tmp_path / "random16.toml"
     path.write_text(random_robot_file(16))
     robot = load(str(path))
-    model = build_model(robot)
-    assert {quantity for quantity in base_frame.LOOP_FROM if base_frame.looped(quantity, 16)} <= set(model.factors)
     ours = Implementations(tmp_path / "generated")
-    ours._models[(robot.name, False, False, "recursive")] = model
-    states = random_states(robot, seed=35)
-    reference = pinocchio_model(robot)
-    for quantity, algorithm, frames in (("mass_matrix", mass_matrices, None), ("coriolis_matrix", coriolis_matrices, None),
-                                        ("regressor", regressors, pinocchio_frames(robot))):
-        expected = pinocchio_each(reference, states, algorithm)
-        assert_relative(ours.evaluate("c", robot, quantity, states), expected if frames is None else expected @ frames,
-                        f"random16 {quantity}", RELATIVE)
+    assert {quantity for quantity in base_frame.LOOP_FROM if base_frame.looped(quantity, 16)} <= set(
+        ours.model(robot, False).factors)
+    assert_terms_equal_pinocchio(ours, robot, seed=35)

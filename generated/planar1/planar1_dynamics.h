@@ -7,7 +7,8 @@
  * q, qd, qdd, V, G and tau hold PLANAR1_NDOF doubles (rad or m, per joint; torques in
  * N m, forces in N); M holds PLANAR1_NDOF * PLANAR1_NDOF doubles, row-major.
  * Gravity: (0.0, -9.81, 0.0) m/s^2 in the base frame.
- * C99, straight-line code: no allocation, no global or static state, reentrant.
+ * C99: no allocation, no global or static state, reentrant; straight-line code, each joint's sine
+ * and cosine computed once per call (planar1_sincos, in each unit that needs it).
  * Defined in these translation units (compile every .c of this folder; manifest.json: sources):
  *     planar1_dynamics.c: mass_matrix, coriolis, gravity, bias, inverse_dynamics
  *     planar1_coriolis_matrix.c: coriolis_matrix

@@ -9,7 +9,8 @@
  * q, qd, qdd, V, G and tau hold WAM7_DRIVES_NDOF doubles (rad or m, per joint; torques in
  * N m, forces in N); M holds WAM7_DRIVES_NDOF * WAM7_DRIVES_NDOF doubles, row-major.
  * Gravity: (0.0, 0.0, -9.81) m/s^2 in the base frame.
- * C99, straight-line code: no allocation, no global or static state, reentrant.
+ * C99: no allocation, no global or static state, reentrant; straight-line code, each joint's sine
+ * and cosine computed once per call (wam7_drives_sincos, in each unit that needs it).
  * Defined in these translation units (compile every .c of this folder; manifest.json: sources):
  *     wam7_drives_dynamics.c: mass_matrix, coriolis, gravity, bias, inverse_dynamics
  *     wam7_drives_coriolis_matrix.c: coriolis_matrix
