@@ -32,6 +32,7 @@ INPUTS = INPUT_NAMES
 # bit-for-bit: no contraction into fused multiply-adds, whatever the compiler's default
 EXACT_FLAGS = ("-O2", "-ffp-contract=off")
 TRANSFER = re.compile(r"^(w\d+ = work\[\d+\];|work\[\d+\] = w\d+;)$")
+PROLOGUE = re.compile(r"^(angle\[\d+\] = .*;|\w+_sincos\(\d+, angle, sine, cosine\);)$")  # gen.emit.trig
 LITERAL = re.compile(r"^w\d+ = [-0-9.e]+;$")
 
 
@@ -82,7 +83,7 @@ def test_split_c_equals_one_function_per_quantity_to_the_last_bit(robot_file, ru
     model = thesis_quantities(model) if robot_file == "chain24" else model
     whole = generate(model, tmp_path / "whole" / model.name, None)
     parts = generate(model, tmp_path / "parts" / model.name, max_statements, max_unit_statements)
-    assert f"{model.name}_inverse_dynamics_part1(" in (parts / f"{model.name}_dynamics.c").read_text()
+    assert f"{model.name}_inverse_dynamics_part1(" in "".join(sources(parts).values())
     assert all("_part" not in text for text in sources(whole).values())
     if robot_file != "chain24":  # the units continue in further files, parts called across them
         assert len(sources(parts)) > len(sources(whole)) and f"{model.name}_dynamics_2.c" in sources(parts)
@@ -104,7 +105,7 @@ def test_no_c_function_of_a_48_dof_chain_exceeds_the_limit_and_the_statements_ar
     """Every C function holds at most `limit` statements (the values passed between parts
     included); with the transfers and re-written literals left out, the parts of each quantity
     hold the one-function statements, in the same order; work slots are reused. (M straight-line,
-    not in its base-frame form: one 88,000-statement function.)"""
+    not in its base-frame form: tens of thousands of statements in one function.)"""
     monkeypatch.setattr(base_frame, "LOOP_FROM", {})
     limit = 1000
     model = thesis_quantities(build_model(load(chain(48, tmp_path))))
@@ -115,11 +116,12 @@ def test_no_c_function_of_a_48_dof_chain_exceeds_the_limit_and_the_statements_ar
     assert max(map(len, whole.values())) > 20 * limit
     for quantity in QUANTITIES:
         name = f"chain48_{quantity}"
-        parts = [re.fullmatch(rf"({name}_part\d+)\((?:\w+, )*\w+\);", call).group(1) for call in functions[name]]
+        calls = [line for line in functions[name] if not PROLOGUE.match(line)]
+        parts = [re.fullmatch(rf"({name}_part\d+)\((?:\w+, )*\w+\);", call).group(1) for call in calls]
         assert parts == [f"{name}_part{k}" for k in range(len(parts))] and len(parts) > 1
         statements = [line for part in parts for line in functions[part] if not TRANSFER.match(line)]
         assert [line for line in statements if not LITERAL.match(line)] == [
-            line for line in whole[name] if not LITERAL.match(line)]
+            line for line in whole[name] if not (LITERAL.match(line) or PROLOGUE.match(line))]
     mass_matrix_parts = [lines for name, lines in functions.items() if name.startswith("chain48_mass_matrix_part")]
     stored = sum(line.startswith("work[") for lines in mass_matrix_parts for line in lines)
     work_size = int(re.search(r"^void chain48_mass_matrix\(.*?\n\{\n    double work\[(\d+)\];", source,
