@@ -564,6 +564,25 @@ def test_sparse_non_symmetric_outputs_are_written_row_major_with_zeros(tmp_path)
     assert_relative(out.reshape(3, 2), expected, rtol=1e-15)
 
 
+def test_zero_entries_are_written_as_literals_after_the_computed_ones(tmp_path):
+    """Outputs that are the literal 0.0 are written as `y[k] = 0.0;` after the computed ones (no
+    register holds the zero; CasADi folds -0.0 to 0.0 in its graphs); a joint angle only the trig
+    prologue reads is not loaded into a register, its sine comes from the prologue."""
+    x = ca.SX.sym("x", 2)
+    function = ca.Function("f", [x], [ca.vertcat(0.0, -0.0, ca.sin(x[0]) * x[1], 0.0)], ["x"], ["y"])
+    statements = [statement.text for statement in translate(function).statements]
+    assert statements[-3:] == ["y[0] = 0.0;", "y[1] = 0.0;", "y[3] = 0.0;"]
+    assert not any(re.fullmatch(r"w\d+ = (0\.0|x\[0\]);", text) for text in statements)
+    assert any(re.fullmatch(r"w\d+ = sine\[0\];", text) for text in statements)
+    compiled = compile_function(function, tmp_path)
+    pointer = ctypes.POINTER(ctypes.c_double)
+    compiled.argtypes, compiled.restype = [pointer] * 2, None
+    out = np.full(4, np.nan)
+    compiled(np.array([0.3, 2.0]).ctypes.data_as(pointer), out.ctypes.data_as(pointer))
+    assert list(out[[0, 1, 3]]) == [0.0, 0.0, 0.0]
+    np.testing.assert_allclose(out[2], np.sin(0.3) * 2.0, rtol=2e-16)
+
+
 def test_operations_without_a_c_translation_are_refused():
     x = ca.SX.sym("x")
     with pytest.raises(UnsupportedOperation, match="'floor'"):
