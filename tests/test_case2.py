@@ -64,10 +64,26 @@ RC_ON_JOINT_2 = [False, True, False, False, False, False, False]
 
 
 def test_computed_torque_with_the_exact_model_tracks(wam, generated):
-    """D0, no friction: only the 1 ms zero-order hold separates CT from perfect tracking."""
+    """D0, no friction: only the 1 ms zero-order hold separates CT from perfect tracking. The
+    Case 2 loop's largest error over 5 s is 5.3e-4 rad (bound 6e-4); the same task in the runner
+    with an exact plant integration (RK4) has an error first order in the hold: halving Ts halves
+    it (ratio 2 within 2 %; measured 5.86e-4 and 2.93e-4 rad), so nothing else is left."""
+    from wamrc.experiments.runner import resolve as resolve_experiment
+    from wamrc.experiments.runner import simulate as simulate_experiment
+    from wamrc.experiments.schema import parse_experiment
+
     result = rollout(wam, generated, CT_EVERYWHERE, duration=5.0)
     worst = np.abs(result.error).max()
-    assert worst < 1e-3, f"max |e| = {worst:.2e} rad"
+    assert worst < 6e-4, f"max |e| = {worst:.2e} rad"
+    trajectory = periodic_from_start()
+    joints = [{"period": 1.0, "offset": reference.offset, "amplitude": reference.amplitude}
+              for reference in trajectory.joints]
+    errors = []
+    for sample_time in (1e-3, 5e-4):
+        document = {"duration": 3.0, "sample_time": sample_time, "reference": {"joint": joints},
+                    "controller": {"law": "ct"}, "plant": {"integrator": "RK4"}}
+        errors.append(np.abs(simulate_experiment(resolve_experiment(parse_experiment(document))).error).max())
+    assert errors[0] / errors[1] == pytest.approx(2.0, rel=0.02), errors
 
 
 def test_repetitive_control_beats_computed_torque_under_parametric_error(wam, generated):
@@ -159,30 +175,30 @@ def test_bad_experiment_is_a_clear_error():
 
 def _command_error(argv, capsys) -> str:
     """Run `python -m wamrc ARGV` in-process; it must fail with status 2 and no traceback.
-    Returns the last line it wrote to stderr (argparse writes the usage above it)."""
+    Returns the one line it wrote to stderr."""
     from wamrc.__main__ import main
 
     with pytest.raises(SystemExit) as stop:
         main(argv)
     stderr = capsys.readouterr().err
     assert stop.value.code == 2
-    assert "Traceback" not in stderr
-    return stderr.strip().splitlines()[-1]
+    assert "Traceback" not in stderr and stderr.count("\n") == 1, stderr
+    return stderr.strip()
 
 
 @pytest.mark.parametrize("argv, message", [
     (["case2", "--friction", "abc"], "case2: error: argument --friction: expected d0,d1"),
     (["case2", "--friction", "nan,0"], "case2: error: argument --friction: expected d0,d1"),
-    (["case2", "--friction=-1,0"], "case2: friction: need two finite non-negative coefficients"),
-    (["case2", "--duration", "-1"], "case2: duration: must be at least one controller sample"),
-    (["case2", "--duration", "0.0001"], "case2: duration: must be at least one controller sample"),
-    (["case2", "--generated", "/nonexistent"], "case2: --generated: /nonexistent/manifest.json: missing"),
-    (["tables", "--duration", "nan"], "tables: --duration must exceed 17 s"),
-    (["tables", "--jobs", "0"], "tables: --jobs must be at least 1"),
-    (["tables", "--generated", "/nonexistent"], "tables: --generated: /nonexistent/manifest.json: missing"),
-    (["render", "--duration", "-1"], "render: duration: must be at least one controller sample"),
+    (["case2", "--friction=-1,0"], "case2: error: friction: need two finite non-negative coefficients"),
+    (["case2", "--duration", "-1"], "case2: error: duration: must be at least one controller sample"),
+    (["case2", "--duration", "0.0001"], "case2: error: duration: must be at least one controller sample"),
+    (["case2", "--generated", "/nonexistent"], "case2: error: --generated: /nonexistent/manifest.json: missing"),
+    (["tables", "--duration", "nan"], "tables: error: --duration must exceed 17 s"),
+    (["tables", "--jobs", "0"], "tables: error: --jobs must be from 1 to 1024"),
+    (["tables", "--generated", "/nonexistent"], "tables: error: --generated: /nonexistent/manifest.json: missing"),
+    (["render", "--duration", "-1"], "render: error: duration: must be at least one controller sample"),
     (["render", "--camera", "1,2"], "render: error: argument --camera: expected azimuth,elevation,distance"),
-    (["render", "--fps", "0"], "render: --fps must be positive"),
+    (["render", "--fps", "0"], "render: error: --fps must be positive"),
 ])
 def test_bad_command_line_is_a_one_line_error(argv, message, capsys):
     assert _command_error(argv, capsys).startswith(f"python -m wamrc {message}")
@@ -279,7 +295,11 @@ def test_rollout_reports_feedback_effort_and_limits(wam, generated):
     assert summary["u_hf"] == max(metrics["u_hf"])
     limits = result.info["limits"]
     assert set(limits) == {"position", "effort", "velocity"} and all(len(v) == 7 for v in limits.values())
-    assert limits == {"position": [0] * 7, "effort": [0] * 7, "velocity": [0] * 7}
+    assert limits["position"] == [0] * 7 and limits["effort"] == [0] * 7
+    # the thesis' trajectory A moves joint 2 at up to 1.885 rad/s, beyond its published 1.0472 rad/s (wam7.toml)
+    speed_limits = np.array([link.velocity for link in wam.links])
+    assert limits["velocity"] == (np.abs(result.qd) > speed_limits).sum(axis=0).tolist()
+    assert limits["velocity"][1] > 0 and sum(limits["velocity"]) == limits["velocity"][1]  # joint 2 only
 
 
 def _fake_results(jobs):

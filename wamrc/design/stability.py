@@ -56,6 +56,12 @@ from wamrc.control.gains import RepetitiveGains
 from wamrc.control.repetitive import corrected_delay
 
 
+MAX_DELAY_SAMPLES = 20_000
+"""D = round(L / Ts) at most this (20 s at 1 kHz): the sampled check finds D + 3 roots at O(D^2) a sweep."""
+MAX_LATENCY = 1000
+"""Samples of latency of a loop as built."""
+
+
 class StabilityCheckError(ValueError):
     """A stability check got an input it cannot use (names the input and the reason)."""
 
@@ -76,6 +82,9 @@ class LoopSpec:
         _require_positive("wc", self.wc)
         _require_positive("delay", self.delay)
         _require_positive("sample_time", self.sample_time)
+        if not self.delay / self.sample_time <= MAX_DELAY_SAMPLES:
+            raise StabilityCheckError(f"delay: L / Ts = {self.delay / self.sample_time:.4g} samples, more than the "
+                                      f"{MAX_DELAY_SAMPLES} the sampled check handles")
         if self.delay_samples < 1:
             raise StabilityCheckError(
                 f"delay: L = {self.delay} s is shorter than half a sample (Ts = {self.sample_time} s)")
@@ -127,8 +136,9 @@ class Implementation:
     sample_time: float | None = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.latency, bool) or not isinstance(self.latency, int) or self.latency < 0:
-            raise StabilityCheckError(f"latency: {self.latency!r} must be a whole number of samples >= 0")
+        if isinstance(self.latency, bool) or not isinstance(self.latency, int) or not 0 <= self.latency <= MAX_LATENCY:
+            raise StabilityCheckError(f"latency: {self.latency!r} must be a whole number of samples from 0 to "
+                                      f"{MAX_LATENCY}")
         if self.velocity not in VELOCITY_ESTIMATORS:
             raise StabilityCheckError(
                 f"velocity: {self.velocity!r} is not one of {list(VELOCITY_ESTIMATORS)}")
@@ -471,6 +481,14 @@ def _polynomial_factors(gains: RepetitiveGains, loop: LoopSpec, implementation: 
     (module doc): c = (z - a) (q(z) + Krc n1 dv), t = Ts wc q(z), q = z^k dp dv - KP n1 dv -
     KD nv, a = 1 - Ts wc; coefficients highest degree first, deg t = deg c - 1."""
     ts, wc, d = loop.sample_time, loop.wc, loop.delay_samples
+    pd, plant = _pd_polynomial(gains.kp, gains.kd, ts, implementation)
+    c = np.polymul([1.0, ts * wc - 1.0], _add(pd, gains.krc * plant))
+    return c, ts * wc * pd, d
+
+
+def _pd_polynomial(kp: float, kd: float, ts: float, implementation: Implementation) -> tuple[np.ndarray, np.ndarray]:
+    """(q, n1 dv): q(z) = z^k dp dv - KP n1 dv - KD nv of the module doc, the characteristic
+    polynomial of the loop without its repetitive element, and the plant's numerator n1 dv."""
     n1 = np.array([ts * ts / 2.0, ts * ts / 2.0])
     dp = np.array([1.0, -2.0, 1.0])
     if implementation.velocity == "exact":
@@ -481,9 +499,23 @@ def _polynomial_factors(gains: RepetitiveGains, loop: LoopSpec, implementation: 
     lag = np.zeros(implementation.latency + 1)
     lag[0] = 1.0
     plant = np.polymul(n1, dv)
-    pd = _add(np.polymul(np.polymul(lag, dp), dv), -_add(gains.kp * plant, gains.kd * nv))
-    c = np.polymul([1.0, ts * wc - 1.0], _add(pd, gains.krc * plant))
-    return c, ts * wc * pd, d
+    return _add(np.polymul(np.polymul(lag, dp), dv), -_add(kp * plant, kd * nv)), plant
+
+
+def computed_torque_radius(kp: float, kd: float, sample_time: float,
+                           implementation: Implementation | None = None) -> float:
+    """Spectral radius of the computed-torque loop as built (eq. 128, nu = r'' + KD e' + KP e on the
+    linearised joint; default the thesis' loop): its error loop is the module doc's q(z) with
+    the repetitive law's KP = -KP, KD = -KD (the feed-forward r'' is an input, not in the loop),
+    degree 3 + latency (+ 1 with an estimated velocity), so its roots come from the companion
+    matrix. < 1: stable."""
+    implementation = implementation or Implementation.thesis()
+    _require_positive("sample_time", sample_time)
+    for name, value in (("kp", kp), ("kd", kd)):
+        if not math.isfinite(value):
+            raise StabilityCheckError(f"gains.{name}: {value} is not finite")
+    pd, _ = _pd_polynomial(-kp, -kd, implementation.sample_time or sample_time, implementation)
+    return float(np.abs(np.roots(pd)).max())
 
 
 def _add(a: np.ndarray, b: np.ndarray) -> np.ndarray:
