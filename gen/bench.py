@@ -332,12 +332,14 @@ def time_sides(harness: Harness, quantity: str, sides: list[str], args: argparse
     return best, instructions
 
 
-def check_before_timing(harness: Harness, name: str) -> None:
-    """Print how far ours (and the peer) are from Pinocchio's library; refuse to time beyond AGREEMENT."""
+def check_before_timing(harness: Harness, name: str, quantities: tuple[str, ...] = QUANTITIES) -> None:
+    """Print how far ours (and the peer) are from Pinocchio's library; refuse to time `quantities`
+    beyond AGREEMENT (a drive model's regressors hold its friction, which Pinocchio's rnea has
+    not: only its M and tau are timed)."""
     agreement = check_agreement(harness)
     print(f"{name}: Pinocchio model from {harness.model_source}; max relative difference "
           + ", ".join(f"{q} {d:.1e}" for q, d in agreement.items()), flush=True)
-    if not all(d <= AGREEMENT for d in agreement.values()):
+    if not all(d <= AGREEMENT for q, d in agreement.items() if q.removeprefix("peer.") in quantities):
         raise RuntimeError(f"{name}: a side differs from Pinocchio by more than {AGREEMENT}; not timing")
 
 
@@ -360,7 +362,7 @@ def run_time_table(args: argparse.Namespace) -> None:
                 with_peer = peer if index == 0 else None
                 harness = build_harness(model, Path(scratch), pin_object, args.states, with_peer)
                 if pin_object is not None:
-                    check_before_timing(harness, model.name)
+                    check_before_timing(harness, model.name, quantities)
                 for quantity in quantities:
                     sides = ["ours"] + ([] if pin_object is None or quantity == "base_regressor" else ["pinocchio"])
                     sides += ["peer"] if harness.peer is not None and quantity != "base_regressor" else []
