@@ -15,6 +15,9 @@ joints move merged into its links.
   omission).
 - What hangs off the links before the first moving joint belongs to the fixed base and plays no
   part in the dynamics (the other arm of a dual-arm robot, a mobile base's wheels).
+- `tool` names the tool frame: a link (or, in MJCF, a body or a site) reached from the tip only
+  through fixed joints (or joints fixed by --lock), possibly through links --remove cuts off
+  (the Panda's hand TCP hangs below the removed hand); its pose becomes the robot file's [tool].
 - Everything is expressed in the base link's frame with every chain joint at 0 and every locked
   joint at its value; gravity too (the placement of the base below the root, with the joints on
   the way at their locked value or 0).
@@ -58,6 +61,16 @@ class ChainJoint:
 
 
 @dataclass(frozen=True)
+class ChainTool:
+    """The tool frame: its name, the fixed joints from the tip to it, and its pose (4x4) in the
+    base frame at the zero configuration."""
+
+    name: str
+    joints: tuple[str, ...]
+    frame: np.ndarray
+
+
+@dataclass(frozen=True)
 class Chain:
     tree: Tree
     base: str
@@ -67,10 +80,11 @@ class Chain:
     locked: dict[str, float]
     removed: tuple[str, ...]
     warnings: tuple[RobotFileWarning, ...]
+    tool: ChainTool | None = None
 
 
 def select_chain(tree: Tree, base: str | None = None, tip: str | None = None, locks: dict[str, float] | None = None,
-                 removed: tuple[str, ...] = ()) -> Chain:
+                 removed: tuple[str, ...] = (), tool: str | None = None) -> Chain:
     """The chain from `base` to `tip` (module docstring); RobotFileError naming the element."""
     warnings: list[RobotFileWarning] = list(tree.warnings)
     base = tree.root if base is None else base
@@ -105,7 +119,29 @@ def select_chain(tree: Tree, base: str | None = None, tip: str | None = None, lo
     gravity = _base_rotation(tree, base, locked, warnings).T @ tree.gravity
     joints = tuple(ChainJoint(joint, poses[joint.child], poses[joint.child][:3, :3] @ joint.axis, body)
                    for joint, body in zip(chain_joints, bodies))
-    return Chain(tree, base, tip, gravity, joints, locked, tuple(removed), tuple(warnings))
+    chain_tool = _tool(tree, tip, tool, poses[tip], locked) if tool is not None else None
+    return Chain(tree, base, tip, gravity, joints, locked, tuple(removed), tuple(warnings), chain_tool)
+
+
+def _tool(tree: Tree, tip: str, name: str, tip_pose: np.ndarray, locked: dict[str, float]) -> ChainTool:
+    """The tool frame `name` (module docstring): a link, or a frame the source names on a link
+    (Tree.frames: an MJCF site, or a body whose link frame sits at its joint's anchor)."""
+    link, offset = tree.frames.get(name, (name, np.eye(4)))
+    if link not in tree.links:
+        kind = "link" if tree.format == "URDF" else "body or site"
+        raise tree.error("--tool", f"no {kind} named {name!r} in the file")
+    path = tree.path(tip, link)
+    if path is None:
+        raise tree.error("--tool", f"{name!r} is not below the tip {tip!r}: the tool frame must hang off the chain's "
+                                   "last link through fixed joints")
+    pose = tip_pose
+    for joint in path:
+        if joint.moving and joint.name not in locked:
+            raise tree.error("--tool", f"{name!r} is reached from the tip {tip!r} through {joint.kind} joint "
+                                       f"{joint.name!r}: the tool frame must be fixed to the chain's last link (lock "
+                                       f"the joint with --lock {joint.name}=VALUE, or make {joint.child!r} the tip)")
+        pose = pose @ joint.origin @ joint.motion(locked.get(joint.name, 0.0))
+    return ChainTool(name, tuple(joint.name for joint in path), pose @ offset)
 
 
 def _known_link(tree: Tree, link: str, option: str) -> None:

@@ -16,7 +16,10 @@ simulates with:
   inertia, `damping` -> viscous friction, `frictionloss` -> Coulomb friction;
 - an active equality constraint is kept as a coupling of the bodies and joints it names, which
   gen.importer.chain refuses on the moving part (a closed loop or coupled joints);
-- gravity is the model's `option/gravity`, in the world frame.
+- gravity is the model's `option/gravity`, in the world frame;
+- the frames --tool may name (Tree.frames): a body whose link frame sits at its last joint's
+  anchor (its body frame, moved back), and every named site (on its body; a site named like a
+  body is shadowed by the body).
 """
 
 from __future__ import annotations
@@ -66,7 +69,17 @@ def read_mjcf(path: Path, raw: bytes, sha256: str) -> Tree:
         inertia_frame = homogeneous(np.eye(3), -anchors[b]) @ _pose(mujoco, model.body_ipos[b], model.body_iquat[b])
         links.append((name, Inertial(float(model.body_mass[b]), inertia_frame, np.diag(model.body_inertia[b]))))
     result = tree(path, sha256, "MJCF", _model_name(model), links, joints, np.array(model.opt.gravity))
-    return _with_couplings(result, model, body_names, joint_names, tuple(warnings))
+    frames = {}
+    for i in range(model.nsite):
+        body = int(model.site_bodyid[i])
+        frames[model.site(i).name] = (body_names[body], homogeneous(np.eye(3), -anchors[body])
+                                      @ _pose(mujoco, model.site_pos[i], model.site_quat[i]))
+    frames.pop("", None)
+    for b in range(model.nbody):
+        frames.pop(body_names[b], None)
+        if anchors[b].any():
+            frames[body_names[b]] = (body_names[b], homogeneous(np.eye(3), -anchors[b]))
+    return replace(_with_couplings(result, model, body_names, joint_names, tuple(warnings)), frames=frames)
 
 
 def _pose(mujoco, position, quaternion) -> np.ndarray:

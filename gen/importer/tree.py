@@ -94,6 +94,9 @@ class Tree:
     """Constraints beyond the tree (MJCF equality constraints): (element, names of the links
     and joints they involve)."""
     warnings: tuple[RobotFileWarning, ...] = ()
+    frames: dict[str, tuple[str, np.ndarray]] = field(default_factory=dict)
+    """Named frames that are not link frames (--tool): name -> (link, pose (4x4) in its frame);
+    MJCF sites, and MJCF bodies whose link frame sits at their last joint's anchor."""
 
     def error(self, element: str, reason: str) -> RobotFileError:
         return RobotFileError(self.source, element, reason)

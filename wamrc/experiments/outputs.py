@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import json
 import sys
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
@@ -90,15 +91,19 @@ def print_rollout(name: str, rollout: Rollout, duration: float) -> None:
 
 
 def report(command: str, rollout: Rollout, folder: Path, *, title: str, controller: str, log: bool = False,
-           allow_unbounded: bool = False, extra: dict | None = None) -> int:
-    """Write the rollout's folder `folder` (module docstring; `controller`: its figures' label),
-    print its metrics, summary and verdict; 0, or EXIT_UNBOUNDED if the verdict has findings and
-    not `allow_unbounded` (then one line on stderr, too)."""
+           allow_unbounded: bool = False, extra: dict | None = None,
+           figures: Callable[[Path], object] | None = None, lines: tuple[str, ...] = ()) -> int:
+    """Write the rollout's folder `folder` (module docstring; `controller`: its figures' label;
+    `figures`: writes the caller's own into the folder), print its metrics, summary, the
+    caller's `lines` and the verdict; 0, or EXIT_UNBOUNDED if the verdict has findings and not
+    `allow_unbounded` (then one line on stderr, too)."""
     problems = findings(rollout)
     document = {"verdict": {"trusted": not problems, "findings": problems}, **(extra or {})}
 
     def fill(staging: Path) -> None:
         plot_rollout(rollout, staging, controller, title)
+        if figures is not None:
+            figures(staging)
         if log:
             write_log(rollout, staging / "signals.csv")
         write_metrics(rollout, staging, document)
@@ -110,6 +115,8 @@ def report(command: str, rollout: Rollout, folder: Path, *, title: str, controll
     print_rollout(title, rollout, rollout.time[-1] + rollout.sample_time)
     print("  " + ", ".join(f"{key} = {value:.4g}" if isinstance(value, float) else f"{key} = {value}"
                            for key, value in rollout.summary().items()))
+    for line in lines:
+        print(f"  {line}")
     print(f"  verdict: {'; '.join(problems) if problems else 'bounded, no joint at its limit'}")
     print(f"wrote {folder}/")
     if not problems:

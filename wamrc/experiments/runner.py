@@ -228,18 +228,7 @@ def resolve(spec: ExperimentSpec, robot: Robot | None = None) -> Resolved:
     model = check(spec, robot)
     n = robot.ndof
     trajectory, task_period, design_default, periodic_from = _trajectory(spec, robot)
-    design_period = spec.controller.period or design_default
-    where = "controller.period" if spec.controller.period else "reference.period"
-    if not _fits(design_period, spec.sample_time):
-        raise spec.error(where, f"L_Ref = {design_period:g} s is not a whole number of samples of "
-                                f"{spec.sample_time:g} s")
-    delay = corrected_delay(design_period, spec.controller.cutoff)
-    if not delay / spec.sample_time <= MAX_DELAY_SAMPLES:
-        raise spec.error(where, f"L_Ref = {design_period:g} s gives the RC a delay of {delay / spec.sample_time:.4g} "
-                                f"samples, more than the {MAX_DELAY_SAMPLES} its memory (and its certificate) holds "
-                                "(give controller.period)")
-    if spec.controller.gains == "design":
-        design_spec(spec, delay)  # the design's own checks, before anything is computed
+    design_period, delay = _check_design_period(spec, design_default)
     nticks = int(round(spec.duration / spec.sample_time))
     t = np.arange(nticks) * spec.sample_time
     try:
@@ -257,6 +246,26 @@ def resolve(spec: ExperimentSpec, robot: Robot | None = None) -> Resolved:
     gains = resolve_gains(spec, n, delay)
     return Resolved(spec, robot, reference, periodic_from, task_period, design_period, _law(spec, n), gains, delay,
                     _nominal_parameters(spec, model or robot), effort, options, model)
+
+
+def _check_design_period(spec: ExperimentSpec, design_default: float,
+                         default_field: str = "reference.period") -> tuple[float, float]:
+    """(L_Ref, the RC's delay): controller.period or the reference's `design_default` (errors
+    name `default_field`), a whole number of samples, its delay within the RC's memory
+    (MAX_DELAY_SAMPLES); and the design's own checks (`design_spec`) if the gains are designed."""
+    design_period = spec.controller.period or design_default
+    where = "controller.period" if spec.controller.period else default_field
+    if not _fits(design_period, spec.sample_time):
+        raise spec.error(where, f"L_Ref = {design_period:g} s is not a whole number of samples of "
+                                f"{spec.sample_time:g} s")
+    delay = corrected_delay(design_period, spec.controller.cutoff)
+    if not delay / spec.sample_time <= MAX_DELAY_SAMPLES:
+        raise spec.error(where, f"L_Ref = {design_period:g} s gives the RC a delay of {delay / spec.sample_time:.4g} "
+                                f"samples, more than the {MAX_DELAY_SAMPLES} its memory (and its certificate) holds "
+                                "(give controller.period)")
+    if spec.controller.gains == "design":
+        design_spec(spec, delay)  # the design's own checks, before anything is computed
+    return design_period, delay
 
 
 def load_robot(spec: ExperimentSpec) -> Robot:
@@ -371,15 +380,15 @@ def _trajectory(spec: ExperimentSpec, robot: Robot):
             return Reference(r, rd / stretch, rdd / stretch**2)
 
         return fourier, excitation.period * stretch, excitation.period, 0.0
-    if reference.csv is not None:
-        spline = _csv_reference(spec, robot.ndof)
+    if reference.csv is not None or reference.cartesian is not None:
+        spline = _csv_reference(spec, robot.ndof) if reference.csv is not None else _cartesian_reference(spec, robot)
         stretch = 1.0 + mismatch
 
         def sampled(t: np.ndarray) -> Reference:
             s = np.asarray(t) / stretch
             return Reference(spline(s), spline(s, 1) / stretch, spline(s, 2) / stretch**2)
 
-        return sampled, reference.period * stretch, reference.period, 0.0
+        return sampled, spline.period * stretch, spline.period, 0.0
     if reference.trajectory is not None:
         if reference.trajectory not in TRAJECTORIES:
             raise spec.error("reference.trajectory", f"unknown value {reference.trajectory!r}")
@@ -434,6 +443,42 @@ def _csv_reference(spec: ExperimentSpec, ndof: int) -> SampledPeriodicReference:
         return SampledPeriodicReference(table[:, 0], table[:, 1:], period)
     except ValueError as error:
         raise spec.error("reference.csv", f"{path}: {error}") from None
+
+
+def _cartesian_reference(spec: ExperimentSpec, robot: Robot) -> SampledPeriodicReference:
+    """The joint reference of the Cartesian path: damped least-squares IK through the robot's
+    generated kinematics (wamrc.experiments.cartesian), from the file's posture. Every check
+    that needs no inverse kinematics comes first: the posture's length, size and limits, the
+    path within the arm's reach (cartesian.reach), the period at least a sample, against the
+    clock and the RC's memory (`_check_design_period`)."""
+    from wamrc.experiments.cartesian import SAMPLES, InverseKinematicsError, joint_reference, reach
+
+    cartesian = spec.reference.cartesian
+    posture = np.asarray(cartesian.posture, dtype=float)
+    if posture.shape != (robot.ndof,):
+        raise spec.error("reference.cartesian.posture", f"needs {robot.ndof} joint angles, got {posture.size}")
+    for j, link in enumerate(robot.links):
+        if abs(posture[j]) > MAX_REFERENCE:
+            raise spec.error("reference.cartesian.posture", f"joint {j + 1}: {posture[j]:.4g} is beyond "
+                                                            f"{MAX_REFERENCE:g} rad or m")
+        if link.limits is not None and not link.limits[0] <= posture[j] <= link.limits[1]:
+            raise spec.error("reference.cartesian.posture", f"joint {j + 1}: {posture[j]:g} rad is outside its limits "
+                                                            f"[{link.limits[0]:g}, {link.limits[1]:g}]")
+    path = cartesian.path
+    farthest = float(np.linalg.norm(path(np.arange(SAMPLES) * (path.period / SAMPLES)), axis=-1).max())
+    bound = reach(robot)
+    if not farthest <= bound:
+        raise spec.error("reference.cartesian", f"the path comes {farthest:.4g} m from the base, beyond the "
+                                                f"{bound:.4g} m the tool of {robot.name} can reach (the sum of its links' "
+                                                "offsets and the tool's)")
+    if not path.period >= spec.sample_time:
+        raise spec.error("reference.cartesian.period", f"{path.period:g} s is shorter than one sample "
+                                                       f"({spec.sample_time:g} s)")
+    _check_design_period(spec, path.period, "reference.cartesian.period")
+    try:
+        return joint_reference(path, load_dynamics(robot), posture)
+    except InverseKinematicsError as error:
+        raise spec.error("reference.cartesian", str(error)) from None
 
 
 def _check_reference(spec: ExperimentSpec, robot: Robot, t: np.ndarray, reference: Reference) -> None:
