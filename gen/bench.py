@@ -252,10 +252,12 @@ def generation_time(robot_argument: str, out_dir: Path) -> float:
 def variants(robot: Robot) -> list[tuple[SymbolicModel, tuple[str, ...]]]:
     """The models of `robot` the run-time table times and the functions it times of each: the
     default (recursive) folder, the thesis' trace derivation (its five quantities) and, if the
-    robot file gives drive data, the drive model (M and tau, against Pinocchio with armature)."""
-    result = [(build_model(robot), QUANTITIES), (build_model(robot, derivation="trace"), THESIS_QUANTITIES)]
+    robot file gives drive data, the drive model (M and tau, against Pinocchio with armature);
+    without the extensions (forward dynamics, derivatives, kinematics: gen.bench_extensions)."""
+    result = [(build_model(robot, extensions=False), QUANTITIES),
+              (build_model(robot, derivation="trace"), THESIS_QUANTITIES)]
     if drive_kinds(robot):
-        result.append((build_model(robot, drives=True), QUANTITIES[:2]))
+        result.append((build_model(robot, drives=True, extensions=False), QUANTITIES[:2]))
     return result
 
 
@@ -417,7 +419,7 @@ def run_large_table(args: argparse.Namespace) -> None:
     rows = []
     with tempfile.TemporaryDirectory(prefix="gen-bench-large-") as scratch:
         for ndof in args.large_ndof:
-            model = build_model(random_robot(ndof, Path(scratch)))
+            model = build_model(random_robot(ndof, Path(scratch)), extensions=False)
             core = dataclasses.replace(model, functions={q: model.functions[q] for q in THESIS_QUANTITIES})
             harness = build_harness(core, Path(scratch), pin_object, args.states)
             check_before_timing(harness, model.name)
@@ -454,7 +456,7 @@ def run_crossover_table(args: argparse.Namespace) -> None:
                 chosen = base_frame.LOOP_FROM
                 base_frame.LOOP_FROM = thresholds
                 try:
-                    model = build_model(robot)
+                    model = build_model(robot, extensions=False)
                 finally:
                     base_frame.LOOP_FROM = chosen
                 folder = Path(scratch) / f"{robot.name}-{form.replace(' ', '-')}"
