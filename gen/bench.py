@@ -34,6 +34,7 @@ import argparse
 import dataclasses
 import json
 import re
+import resource
 import struct
 import sys
 import tempfile
@@ -44,9 +45,10 @@ from pathlib import Path
 
 import numpy as np
 
-from gen.bench_build import OPTIMISATION, cached_build, pinocchio_flags, pinocchio_prefix, run as _run
+from gen.bench_build import (OPTIMISATION, build_directory, cached_build, pinocchio_flags, pinocchio_prefix,
+                             run as _run)
 from gen.bench_python import run_python_table, shipped_robots
-from gen.cache import CacheError, cache_dir
+from gen.cache import CacheError
 from gen.drives import drive_kinds
 from gen.emit import write_generated
 from gen.emit.c_code import MAX_STATEMENTS
@@ -205,7 +207,8 @@ def check_agreement(harness: Harness) -> dict[str, float]:
 
 @dataclass(frozen=True)
 class Timing:
-    """ns per call of one side and quantity: wall clock and this thread's CPU time."""
+    """Wall-clock and CPU time: ns per call of one side and quantity (this thread's CPU time), or
+    seconds of a generator run (its processes' CPU time)."""
 
     wall: float
     cpu: float
@@ -242,11 +245,15 @@ def _state_count(path: Path) -> int:
     return struct.unpack("<i", path.read_bytes()[:4])[0]
 
 
-def generation_time(robot_argument: str, out_dir: Path) -> float:
-    """Wall time of `python -m gen ROBOT --out DIR` in a fresh interpreter."""
+def generation_time(robot_argument: str, out_dir: Path) -> Timing:
+    """Wall and CPU (user + system) time, in seconds, of `python -m gen ROBOT --out DIR` in a
+    fresh interpreter (the CPU time is the figure to compare on a loaded machine)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
     _run([sys.executable, "-m", "gen", robot_argument, "--out", str(out_dir)])
-    return time.perf_counter() - started
+    wall = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return Timing(wall, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
 
 
 def variants(robot: Robot) -> list[tuple[SymbolicModel, tuple[str, ...]]]:
@@ -350,8 +357,7 @@ def run_time_table(args: argparse.Namespace) -> None:
     variant and function)."""
     pin_object = peer = None
     if not args.skip_pinocchio:
-        build_dir = Path(args.build_dir) if args.build_dir else cache_dir("bench")
-        build_dir.mkdir(parents=True, exist_ok=True)
+        build_dir = build_directory(args.build_dir)
         pin_object = pinocchio_object(build_dir)
         if not args.skip_peer:
             from gen.bench_peer import peer_generator
@@ -413,8 +419,7 @@ def print_time_table(rows: list["Row"], args: argparse.Namespace) -> None:
 def run_large_table(args: argparse.Namespace) -> None:
     """Print M (and tau) of the large random chains (--large-ndof) against Pinocchio's library:
     CPU and wall ns per call, callgrind instructions per call."""
-    build_dir = Path(args.build_dir) if args.build_dir else cache_dir("bench")
-    build_dir.mkdir(parents=True, exist_ok=True)
+    build_dir = build_directory(args.build_dir)
     pin_object = pinocchio_object(build_dir)
     rows = []
     with tempfile.TemporaryDirectory(prefix="gen-bench-large-") as scratch:
@@ -483,16 +488,16 @@ def run_generation_table(args: argparse.Namespace) -> None:
 
     with tempfile.TemporaryDirectory(prefix="gen-bench-generation-") as scratch:
         folder = Path(scratch)
-        seconds = generation_time("wam7", folder)
-        print(f"\npython -m gen wam7 (cold, fresh interpreter): {seconds:.2f} s "
+        timing = generation_time("wam7", folder)
+        print(f"\npython -m gen wam7 (cold, fresh interpreter): {timing.wall:.2f} s, {timing.cpu:.2f} s CPU "
               f"(target <= {GENERATION_TARGETS['wam7']:.0f} s)")
-        print(f"\n{'N':>3} {'generation s':>12}   (synthetic standard-DH revolute chain, python -m gen FILE)")
+        print(f"\n{'N':>3} {'generation s':>12} {'CPU s':>6}   (synthetic standard-DH revolute chain, python -m gen FILE)")
         for ndof in range(3, args.max_ndof + 1):
             path = folder / f"chain{ndof}.toml"
             path.write_text(synthetic_robot_file(ndof))
-            seconds = generation_time(str(path), folder)
+            timing = generation_time(str(path), folder)
             target = f"   (target <= {GENERATION_TARGETS[ndof]:.0f} s)" if ndof in GENERATION_TARGETS else ""
-            print(f"{ndof:>3} {seconds:12.2f}{target}", flush=True)
+            print(f"{ndof:>3} {timing.wall:12.2f} {timing.cpu:6.2f}{target}", flush=True)
 
 
 def largest_function(source: str) -> int:

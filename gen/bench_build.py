@@ -12,6 +12,8 @@ import time
 from pathlib import Path
 from typing import Sequence
 
+from gen.cache import cache_dir
+
 OPTIMISATION = ["-O3", "-march=x86-64-v3", "-DNDEBUG"]
 """Every measured side's flags (valgrind cannot run AVX-512)."""
 PINOCCHIO_DEFINES = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
@@ -33,6 +35,14 @@ def pinocchio_prefix() -> Path:
     from gen.bench_models import PREFIX
 
     return PREFIX
+
+
+def build_directory(option: str | None) -> Path:
+    """Where the benchmarks cache Pinocchio's compiled side: --build-dir, or bench/ of the
+    per-user cache (gen.cache); created if missing."""
+    path = Path(option) if option else cache_dir("bench")
+    path.mkdir(parents=True, exist_ok=True)
+    return path
 
 
 def cached_build(stem: str, source: Path, flags: Sequence[str], build_dir: Path, versions: Sequence[str],

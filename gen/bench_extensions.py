@@ -42,7 +42,8 @@ from pathlib import Path
 
 import numpy as np
 
-from gen.cache import CacheError, cache_dir
+from gen.bench_build import build_directory
+from gen.cache import CacheError
 from gen.emit import write_generated
 from gen.emit.c_code import MAX_STATEMENTS, c_function, describe_operations, summary
 from gen.model import EXTENSIONS, SymbolicModel, build_model
@@ -207,8 +208,7 @@ def instructions(harness: Harness, side: str, quantity: str, calls: int, scratch
 
 def run_c_table(args: argparse.Namespace) -> list[dict]:
     """Print the C table (ours vs Pinocchio per robot and function) and return its rows."""
-    build_dir = Path(args.build_dir) if args.build_dir else cache_dir("bench")
-    build_dir.mkdir(parents=True, exist_ok=True)
+    build_dir = build_directory(args.build_dir)
     pin_object = pinocchio_object(build_dir)
     rows = []
     with tempfile.TemporaryDirectory(prefix="gen-bench-extensions-") as scratch:
