@@ -10,7 +10,11 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import types
 
+import pytest
+
+import gen.bench as bench
 from gen.model import build_model
 from gen.opcount import count_operations
 from gen.robot import load
@@ -71,3 +75,20 @@ def test_bench_prints_the_python_table(tmp_path):
     assert [row[1] for row in rows] == ["mass_matrix", "coriolis", "gravity", "bias", "inverse_dynamics",
                                         "coriolis_matrix", "regressor"]
     assert all(len(row) >= 14 and all(float(value) > 0 for value in row[5:8]) for row in rows)
+
+
+def test_agreement_is_required_of_the_timed_functions_only(monkeypatch, capsys):
+    """A drive model's regressors hold its friction, which Pinocchio's rnea has not: the check
+    before timing refuses a difference beyond AGREEMENT in a timed function (ours or the peer's)
+    and prints, but passes over, one in a function that is not timed."""
+    agreement = {"mass_matrix": 1e-16, "regressor": 1e-4, "peer.mass_matrix": 1e-16, "peer.regressor": 1e-4}
+    monkeypatch.setattr(bench, "check_agreement", lambda harness: agreement)
+    harness = types.SimpleNamespace(model_source="robot file x.toml")
+    bench.check_before_timing(harness, "x_drives", ("mass_matrix",))
+    assert "regressor 1.0e-04" in capsys.readouterr().out
+    for timed in (("mass_matrix", "regressor"), bench.QUANTITIES):
+        with pytest.raises(RuntimeError, match="x_drives: a side differs"):
+            bench.check_before_timing(harness, "x_drives", timed)
+    agreement["regressor"] = 1e-16
+    with pytest.raises(RuntimeError):  # the peer's regressor alone
+        bench.check_before_timing(harness, "x_drives", ("regressor",))
