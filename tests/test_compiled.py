@@ -54,8 +54,10 @@ def batch_inputs(dynamics: CompiledDynamics, quantity: str, count: int, seed: in
     return inputs
 
 
-def single_calls(kernel, inputs: list[np.ndarray]) -> np.ndarray:
-    return np.array([kernel(*state) for state in zip(*inputs)])
+def single_calls(kernel, inputs: list[np.ndarray]):
+    """The per-state results stacked: an array, or a tuple of arrays for a kernel of several outputs."""
+    results = [kernel(*state) for state in zip(*inputs)]
+    return tuple(np.array(part) for part in zip(*results)) if isinstance(results[0], tuple) else np.array(results)
 
 
 def test_the_functions_are_those_of_the_manifest(dynamics):
@@ -75,10 +77,12 @@ def test_batched_calls_equal_single_calls_bit_for_bit(dynamics):
         inputs = batch_inputs(dynamics, quantity, STATES, seed=1)
         expected = single_calls(kernel, inputs)
         batched = kernel(*inputs)
-        assert batched.shape == (STATES, *kernel.shapes[kernel.outputs[0]])
-        np.testing.assert_array_equal(batched, expected)
-        for threads in (2, 3, 64):
-            np.testing.assert_array_equal(kernel(*inputs, threads=threads), expected)
+        first = batched[0] if isinstance(batched, tuple) else batched
+        assert first.shape == (STATES, *kernel.shapes[kernel.outputs[0]])
+        for threads in (1, 2, 3, 64):
+            result = kernel(*inputs, threads=threads)
+            for got, want in zip(*((result, expected) if isinstance(expected, tuple) else ((result,), (expected,)))):
+                np.testing.assert_array_equal(got, want)
 
 
 @pytest.mark.parametrize("folder", ["wam7", "wam7_params", "wam7_drives", "panda", "planar1"])
