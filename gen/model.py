@@ -4,6 +4,7 @@ gen.recursive for the algorithms and gen.trace for the reference).
 
 `functions`, by quantity (inputs -> output):
 - "mass_matrix" (q) -> M, "coriolis" (q, qd) -> V (gravity excluded), "gravity" (q) -> G,
+  "bias" (q, qd) -> V + G (Pinocchio's nonLinearEffects, one pass sharing the kinematics),
   "inverse_dynamics" (q, qd, qdd) -> tau = M qdd + V + G: the thesis' quantities (eqs. 18-22),
   from either derivation;
 - "coriolis_matrix" (q, qd) -> C, the Christoffel form (C qd = V, dM/dt = C + C^T);
@@ -28,7 +29,7 @@ forward dynamics' three functions need M(q) non-singular (see below).
 With numeric parameters the robot file's data are baked in as constants; with
 `runtime_parameters=True` the functions that depend on them take the parameter vector p
 (gen.drives.parameter_names order) as their last input. With `drives=True` the robot file's
-rotor inertia and friction enter (gen.drives). `derivation="trace"` derives the thesis' four
+rotor inertia and friction enter (gen.drives). `derivation="trace"` derives the thesis'
 quantities from the literal U_ij trace formulas of eqs. 17-22 (gen.trace) instead.
 
 Building the model also checks M(q) of the robot file's parameters at a few sampled
@@ -45,14 +46,14 @@ from typing import Any, Callable
 import casadi as ca
 import numpy as np
 
-from gen import derivatives, forward_dynamics, frames, recursive, trace
+from gen import base_frame, derivatives, forward_dynamics, frames, recursive, trace
 from gen.base_parameters import BaseParameters, base_parameters, base_regressor, grouped_torque
 from gen.drives import Drives, drive_kinds, parameter_names, parameter_values
 from gen.robot import DRIVE_FIELDS, PARAMETERS_PER_LINK, Robot, RobotFileError, RobotFileWarning, raise_if_strict
 from gen.kinematics import Kinematics
 from gen.symbolic import CASADI
 
-QUANTITIES = ("mass_matrix", "coriolis", "gravity", "inverse_dynamics")
+QUANTITIES = ("mass_matrix", "coriolis", "gravity", "bias", "inverse_dynamics")
 """The thesis' quantities, which every derivation gives."""
 TERMS = ("coriolis_matrix", "regressor", "base_regressor", "friction")
 """The further model terms of the recursive derivation (friction: with the drives only)."""
@@ -67,7 +68,7 @@ emission order after TERMS."""
 DERIVATIONS = ("recursive", "trace")
 SAMPLED_CONFIGURATIONS = 3  # seeded, inside the joint limits (or [-pi, pi])
 SINGULAR_TOLERANCE = 1e-12  # an eigenvalue of M at most this times the largest counts as zero
-OUTPUT_NAMES = {"mass_matrix": "M", "coriolis": "V", "gravity": "G", "inverse_dynamics": "tau",
+OUTPUT_NAMES = {"mass_matrix": "M", "coriolis": "V", "gravity": "G", "bias": "bias", "inverse_dynamics": "tau",
                 "coriolis_matrix": "C", "regressor": "Y", "base_regressor": "Yb", "friction": "tau_f",
                 "forward_dynamics": "qdd", "mass_matrix_inverse": "Minv",
                 "inverse_dynamics_derivatives": ("tau", "dtau_dq", "dtau_dqd"),
@@ -75,7 +76,7 @@ OUTPUT_NAMES = {"mass_matrix": "M", "coriolis": "V", "gravity": "G", "inverse_dy
                 "link_poses": "T_links", "tool_pose": "T", "tool_jacobian": ("T", "J"),
                 "tool_jacobian_local": ("T", "J"), "tool_jacobian_dot_qd": "Jdot_qd"}
 """The output (or outputs, a tuple) of each quantity's Function."""
-INPUT_NAMES = {"mass_matrix": ("q",), "coriolis": ("q", "qd"), "gravity": ("q",),
+INPUT_NAMES = {"mass_matrix": ("q",), "coriolis": ("q", "qd"), "gravity": ("q",), "bias": ("q", "qd"),
                "inverse_dynamics": ("q", "qd", "qdd"), "coriolis_matrix": ("q", "qd"),
                "regressor": ("q", "qd", "qdd"), "base_regressor": ("q", "qd", "qdd"), "friction": ("qd",),
                "forward_dynamics": ("q", "qd", "tau"), "mass_matrix_inverse": ("q",),
@@ -104,6 +105,9 @@ class SymbolicModel:
     warnings: tuple[RobotFileWarning, ...] = field(default=(), compare=False)  # the robot's, then M's
     drives: bool = False
     derivation: str = "recursive"
+    factors: dict[str, ca.Function] = field(default_factory=dict, compare=False)
+    """The base-frame factors of the terms a large chain's C computes in a loop (gen.base_frame):
+    by quantity, a Function of the same inputs named NAME_QUANTITY_factors."""
 
     @property
     def name(self) -> str:
@@ -167,6 +171,13 @@ def build_model(robot: Robot, runtime_parameters: bool = False, strict: bool = F
     prefix = model_name(robot, runtime_parameters, drives, derivation)
     functions = {quantity: _function(prefix, quantity, outputs[quantity], symbols, runtime_parameters)
                  for quantity in (*QUANTITIES, *TERMS) if quantity in outputs}
+    factors = {}
+    if derivation == "recursive":
+        parameter_symbols = [p_sym[k] for k in range(p_sym.numel())]
+        for quantity, expressions in _base_frame_factors(robot, p, parameter_symbols, drives, q, qd, qdd).items():
+            names = _input_names(quantity, runtime_parameters)
+            factors[quantity] = ca.Function(f"{prefix}_{quantity}_factors", [symbols[name] for name in names],
+                                            _cse_together(list(expressions.values())), list(names), list(expressions))
     parameters = [values] if runtime_parameters else []
     singular = singular_mass_matrix(robot, lambda q: functions["mass_matrix"](q, *parameters))
     warnings = robot.warnings + singular
@@ -177,18 +188,22 @@ def build_model(robot: Robot, runtime_parameters: bool = False, strict: bool = F
         expressions = _extensions(robot, p, drives, symbols, forward=not singular)
         functions.update((quantity, _function(prefix, quantity, expressions[quantity], symbols, runtime_parameters))
                          for quantity in EXTENSIONS if quantity in expressions)
-    return SymbolicModel(robot, runtime_parameters, functions, warnings, drives, derivation)
+    return SymbolicModel(robot, runtime_parameters, functions, warnings, drives, derivation, factors)
+
+
+def _input_names(quantity: str, runtime_parameters: bool) -> tuple[str, ...]:
+    """The inputs of the Function of `quantity`: INPUT_NAMES[quantity] (and p)."""
+    return INPUT_NAMES[quantity] + (("p",) if runtime_parameters and quantity not in PARAMETER_FREE else ())
 
 
 def _function(prefix: str, quantity: str, outputs: ca.SX | tuple[ca.SX, ...], symbols: dict[str, ca.SX],
               runtime_parameters: bool) -> ca.Function:
     """The Function PREFIX_QUANTITY of `outputs` (one expression, or one per name of
     OUTPUT_NAMES[quantity], CSE'd together), inputs INPUT_NAMES[quantity] (and p)."""
-    names = INPUT_NAMES[quantity] + (("p",) if runtime_parameters and quantity not in PARAMETER_FREE else ())
+    names = _input_names(quantity, runtime_parameters)
     output_names = OUTPUT_NAMES[quantity] if isinstance(OUTPUT_NAMES[quantity], tuple) else (OUTPUT_NAMES[quantity],)
     expressions = outputs if isinstance(outputs, tuple) else (outputs,)
-    dense = ca.cse([ca.densify(ca.SX(expression)) for expression in expressions])
-    return ca.Function(f"{prefix}_{quantity}", [symbols[name] for name in names], list(dense), list(names),
+    return ca.Function(f"{prefix}_{quantity}", [symbols[name] for name in names], _cse_together(expressions), list(names),
                        list(output_names))
 
 
@@ -252,9 +267,43 @@ def _recursive_quantities(robot: Robot, p: list[Any], drives: bool, q: ca.SX, qd
         "mass_matrix": _matrix(recursive.mass_matrix(states, bodies, rotor)),
         "coriolis": ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd_list, zero, recursive.ZERO)),
         "gravity": ca.vertcat(*recursive.gravity_torques(states, bodies, gravity)),
+        "bias": ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd_list, zero, gravity)),
         "inverse_dynamics": ca.vertcat(*recursive.inverse_dynamics(states, bodies, qd_list, qdd_list, gravity, rotor)),
         "coriolis_matrix": _matrix(recursive.coriolis_matrix(states, bodies, qd_list)),
     }
+
+
+def _cse_together(expressions: list[ca.SX] | tuple[ca.SX, ...]) -> list[ca.SX]:
+    """The expressions, dense, common subexpressions eliminated across all of them."""
+    return list(ca.cse([ca.densify(ca.SX(expression)) for expression in expressions]))
+
+
+def _base_frame_factors(robot: Robot, p: list[Any], symbols: list[ca.SX], drives: bool, q: ca.SX, qd: ca.SX,
+                        qdd: ca.SX) -> dict[str, dict[str, ca.SX]]:
+    """The base-frame factors (gen.base_frame) of the terms that a chain of this size computes in
+    a loop: M and C of the model's parameters p, Y of the symbols (its columns are the
+    derivatives in them)."""
+    n = robot.ndof
+    wanted = [quantity for quantity in base_frame.LOOP_FROM if base_frame.looped(quantity, n)]
+    if not wanted:
+        return {}
+    states, bodies, rotor, _ = _model_parts(robot, p, drives, q)
+    qd_list, qdd_list = [qd[k] for k in range(n)], [qdd[k] for k in range(n)]
+    result = {}
+    if "mass_matrix" in wanted:
+        result["mass_matrix"] = base_frame.mass_matrix_factors(states, bodies, rotor)
+    if "coriolis_matrix" in wanted:
+        result["coriolis_matrix"] = base_frame.coriolis_matrix_factors(states, bodies, qd_list)
+    if "regressor" in wanted:
+        standard = ca.vertcat(*symbols[:PARAMETERS_PER_LINK * n])
+        links = recursive.link_inertias(robot, symbols[:PARAMETERS_PER_LINK * n])
+        drive_symbols = ca.vertcat(*symbols[PARAMETERS_PER_LINK * n:])
+        drive_columns = (ca.jacobian(_torque(robot, symbols, drives, q, qd, qdd), drive_symbols)
+                         if drive_symbols.numel() else ca.SX(n, 0))
+        gravity = tuple(float(g) for g in robot.gravity)
+        result["regressor"] = base_frame.regressor_factors(states, standard, links, qd_list, qdd_list, gravity,
+                                                           drive_columns)
+    return result
 
 
 def _torque(robot: Robot, p: list[Any], drives: bool, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> ca.SX:
@@ -265,8 +314,8 @@ def _torque(robot: Robot, p: list[Any], drives: bool, q: ca.SX, qd: ca.SX, qdd: 
 
 
 def _trace_quantities(robot: Robot, p: list[Any], drives: bool, q: ca.SX, qd: ca.SX, qdd: ca.SX) -> dict[str, ca.SX]:
-    """M, V, G and tau from the literal trace formulas (eqs. 17-22, gen.trace), with the rotor
-    inertias added to M's diagonal and to tau if `drives`."""
+    """M, V, G, V + G and tau from the literal trace formulas (eqs. 17-22, gen.trace), with the
+    rotor inertias added to M's diagonal and to tau if `drives`."""
     n = robot.ndof
     standard = p[:PARAMETERS_PER_LINK * n]
     kinematics = Kinematics(robot, q, CASADI)
@@ -277,7 +326,8 @@ def _trace_quantities(robot: Robot, p: list[Any], drives: bool, q: ca.SX, qd: ca
     if rotor is not None:
         mass = mass + ca.diag(ca.vertcat(*rotor))
     tau = mass @ qdd + velocity + gravity
-    return {"mass_matrix": mass, "coriolis": velocity, "gravity": gravity, "inverse_dynamics": tau}
+    return {"mass_matrix": mass, "coriolis": velocity, "gravity": gravity, "bias": velocity + gravity,
+            "inverse_dynamics": tau}
 
 
 def _matrix(rows: list[list[Any]]) -> ca.SX:

@@ -25,7 +25,7 @@ import gen.emit.folder
 import gen.robot
 from gen.__main__ import GENERATED_DIR
 from gen.emit import check, emit, file_names, write_generated
-from gen.emit.c_code import c_function
+from gen.emit.c_code import c_function, sincos_source
 from gen.emit.instructions import UnsupportedOperation, c_literal, translate
 from gen.emit.units import group_of
 from gen.model import INPUT_NAMES, MATRIX_OUTPUTS, OUTPUT_NAMES, PARAMETER_FREE, STACKED_TRANSFORMS, build_model
@@ -224,10 +224,10 @@ def test_header_declares_the_api(name, generated):
 
 
 def test_source_has_no_global_or_static_data(generated, tmp_path):
-    """At top level of every source only function definitions: the public ones and, for a
-    function cut into parts (here wam7 with parts of at most 40 statements, in units of at most
-    2000), its parts, static unless another unit calls them (then declared in both), the only
-    use of `static`."""
+    """At top level of every source only function definitions: the public ones, the static
+    trig helper NAME_sincos (gen.emit.trig) and, for a function cut into parts (here wam7 with
+    parts of at most 40 statements, in units of at most 2000), its parts, static unless another
+    unit calls them (then declared in both): the only uses of `static`."""
     parts = tmp_path / "wam7"
     parts.mkdir()
     write_generated(build_model(load("wam7")), parts, max_statements=40, max_unit_statements=2000)
@@ -238,7 +238,8 @@ def test_source_has_no_global_or_static_data(generated, tmp_path):
             top_level = [line for line in source.splitlines()
                          if line and not line.startswith((" ", "/*", " *", "#", "{", "}"))]
             assert all(line.startswith((f"void {name}_", f"static {name.upper()}_NOINLINE void {name}_",
-                                        f"{name.upper()}_NOINLINE void {name}_")) for line in top_level)
+                                        f"{name.upper()}_NOINLINE void {name}_", f"static inline void {name}_sincos("))
+                       for line in top_level)
             assert all(line.endswith(")") or re.fullmatch(rf"void {name}_\w+_part\d+\(.*\);", line) for line in top_level)
             code = [line for line in source.splitlines() if not line.lstrip().startswith(("/*", "*"))]
             assert [line for line in code if "static" in line] == [line for line in top_level if line.startswith("static")]
@@ -556,10 +557,11 @@ def test_c_literal_rejects_non_finite_constants():
 def compile_function(function: ca.Function, tmp_path: Path):
     emitted = c_function("test", function.name(), function, "", "", None)
     (part,) = emitted.parts
-    lines = [emitted.signature, "{", *(f"    {line}" for line in part.declarations)]
+    lines = [emitted.signature, "{", *(f"    {line}" for line in (*part.declarations, *emitted.prologue))]
     lines += [f"    (void){name};" for name in emitted.unused_inputs] + [f"    {s}" for s in part.statements] + ["}"]
     source = tmp_path / "function.c"
-    source.write_text("#include <math.h>\n" + "\n".join(lines) + "\n")
+    source.write_text("#include <math.h>\n#include <stdint.h>\n#include <string.h>\n" + sincos_source("test")
+                      + "\n".join(lines) + "\n")
     library = tmp_path / "function.so"
     subprocess.run(["cc", *STRICT_FLAGS, "-o", library, source, "-lm"], check=True)
     return getattr(ctypes.CDLL(str(library)), function.name())
@@ -582,6 +584,25 @@ def test_sparse_non_symmetric_outputs_are_written_row_major_with_zeros(tmp_path)
     expected = np.asarray(ca.densify(function(point, np.zeros(2))))
     assert expected[0, 0] == 0.0 and expected[1, 0] == 0.0
     assert_relative(out.reshape(3, 2), expected, rtol=1e-15)
+
+
+def test_zero_entries_are_written_as_literals_after_the_computed_ones(tmp_path):
+    """Outputs that are the literal 0.0 are written as `y[k] = 0.0;` after the computed ones (no
+    register holds the zero; CasADi folds -0.0 to 0.0 in its graphs); a joint angle only the trig
+    prologue reads is not loaded into a register, its sine comes from the prologue."""
+    x = ca.SX.sym("x", 2)
+    function = ca.Function("f", [x], [ca.vertcat(0.0, -0.0, ca.sin(x[0]) * x[1], 0.0)], ["x"], ["y"])
+    statements = [statement.text for statement in translate(function).statements]
+    assert statements[-3:] == ["y[0] = 0.0;", "y[1] = 0.0;", "y[3] = 0.0;"]
+    assert not any(re.fullmatch(r"w\d+ = (0\.0|x\[0\]);", text) for text in statements)
+    assert any(re.fullmatch(r"w\d+ = sine\[0\];", text) for text in statements)
+    compiled = compile_function(function, tmp_path)
+    pointer = ctypes.POINTER(ctypes.c_double)
+    compiled.argtypes, compiled.restype = [pointer] * 2, None
+    out = np.full(4, np.nan)
+    compiled(np.array([0.3, 2.0]).ctypes.data_as(pointer), out.ctypes.data_as(pointer))
+    assert list(out[[0, 1, 3]]) == [0.0, 0.0, 0.0]
+    np.testing.assert_allclose(out[2], np.sin(0.3) * 2.0, rtol=2e-16)
 
 
 def test_operations_without_a_c_translation_are_refused():

@@ -6,21 +6,57 @@
 #include "panda_dynamics.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
 
-/* A function of more than 1000 statements is emitted as parts of at most that
- * many, called in order; a value one part computes and a later one reads passes through the
- * caller's work array (on its stack). Compilers optimise such parts in time linear in the code's
- * size; inlined back into one function, they would not. */
-#if defined(__GNUC__)
-#define PANDA_NOINLINE __attribute__((noinline))
-#elif defined(_MSC_VER)
-#define PANDA_NOINLINE __declspec(noinline)
-#else
-#define PANDA_NOINLINE
-#endif
+/* sine[i] = sin(angle[i]) and cosine[i] = cos(angle[i]) for i < count (a multiple of 4): the
+ * joints' sines and cosines, once per call, in one branch-free loop that compilers vectorise;
+ * every lane runs the same IEEE operations, so the bits do not depend on the CPU. x = k pi/2 + r
+ * (pi/2 in three parts, Cody-Waite), fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4],
+ * placed by k mod 4; |x| > 100000.0, infinities and NaN: the C library (gen/emit/trig.py). */
+static inline void panda_sincos(int count, const double *angle, double *sine, double *cosine)
+{
+    int i;
+    double outside = 0.0;
+    for (i = 0; i < count; ++i) {
+        double x = angle[i], shifted = x * 0x1.45f306dc9c883p-1 + 0x1.8p52, k = shifted - 0x1.8p52;
+        double a = x - k * 0x1.921fb54400000p+0, t = k * 0x1.0b4611a600000p-34, r = a - t, y, z, v, s, c, u;
+        uint64_t quadrant, swap, s_bits, c_bits;
+        t = k * 0x1.3198a2e037073p-69 - ((a - r) - t);
+        a = r - t;
+        y = (r - a) - t; /* r + y = x - k pi/2 */
+        r = a;
+        z = r * r;
+        v = z * r;
+        s = r - ((z * (0.5 * y - v * (0x1.111111110f8a6p-7 + z * (-0x1.a01a019c161d5p-13 + z * (0x1.71de357b1fe7dp-19
+            + z * (-0x1.ae5e68a2b9cebp-26 + z * 0x1.5d93a5acfd57cp-33))))) - y) - v * -0x1.5555555555549p-3);
+        u = 1.0 - 0.5 * z;
+        c = u + (((1.0 - u) - 0.5 * z) + (z * z * (0x1.555555555554cp-5 + z * (-0x1.6c16c16c15177p-10
+            + z * (0x1.a01a019cb1590p-16 + z * (-0x1.27e4f809c52adp-22 + z * (0x1.1ee9ebdb4b1c4p-29
+            + z * -0x1.8fae9be8838d4p-37))))) - r * y));
+        memcpy(&quadrant, &shifted, sizeof quadrant); /* its low bits are k's */
+        memcpy(&s_bits, &s, sizeof s_bits);
+        memcpy(&c_bits, &c, sizeof c_bits);
+        swap = (s_bits ^ c_bits) & ((uint64_t)0 - (quadrant & 1u));
+        s_bits ^= swap ^ ((quadrant & 2u) << 62);
+        c_bits ^= swap ^ (((quadrant + 1u) & 2u) << 62);
+        memcpy(&sine[i], &s_bits, sizeof s_bits);
+        memcpy(&cosine[i], &c_bits, sizeof c_bits);
+        outside += fabs(x) <= 100000.0 ? 0.0 : 1.0;
+    }
+    if (outside != 0.0) {
+        for (i = 0; i < count; ++i) {
+            if (!(fabs(angle[i]) <= 100000.0)) {
+                sine[i] = sin(angle[i]);
+                cosine[i] = cos(angle[i]);
+            }
+        }
+    }
+}
 
-/* panda_forward_dynamics, part 1 of 2. */
-static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const double *qd, const double *tau, double *work)
+/* qdd = M(q)^-1 (tau - V(q, qd) - G(q)): forward dynamics (M = L^T D L).
+ * Operations: 566 add, 6 cos, 21 div, 661 mul, 1 neg, 6 sin */
+void panda_forward_dynamics(const double *q, const double *qd, const double *tau, double *qdd)
 {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -34,25 +70,28 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     double w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119;
     double w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131;
     double w132, w133, w134, w135, w136;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[1];
+    angle[1] = q[2];
+    angle[2] = q[3];
+    angle[3] = q[4];
+    angle[4] = q[5];
+    angle[5] = q[6];
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    panda_sincos(8, angle, sine, cosine);
     w0 = tau[0];
-    w1 = q[1];
-    w2 = sin(w1);
-    work[0] = w2;
+    w2 = sine[0];
     w3 = -0.00398335888393552;
     w4 = qd[0];
     w5 = w2 * w4;
-    work[1] = w5;
     w6 = qd[1];
     w7 = w5 * w6;
-    work[2] = w7;
     w8 = w3 * w7;
     w9 = 0.9896232897634765;
-    w1 = cos(w1);
-    work[3] = w1;
+    w1 = cosine[0];
     w4 = w1 * w4;
-    work[4] = w4;
     w10 = w4 * w6;
-    work[5] = w10;
     w11 = w9 * w10;
     w8 = w8 - w11;
     w11 = 1.03577905475334;
@@ -67,17 +106,13 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w16 = w15 * w6;
     w17 = w3 * w5;
     w16 = w16 - w17;
-    work[6] = w16;
     w17 = w6 * w16;
     w14 = w14 + w17;
     w8 = w8 - w14;
-    w14 = q[2];
-    w17 = cos(w14);
-    work[7] = w17;
+    w17 = cosine[1];
     w18 = 0.011595864095166039;
     w19 = w17 * w6;
-    w14 = sin(w14);
-    work[8] = w14;
+    w14 = sine[1];
     w20 = w14 * w5;
     w19 = w19 + w20;
     w20 = qd[2];
@@ -123,13 +158,10 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w33 = w33 - w35;
     w35 = w30 * w33;
     w22 = w22 - w35;
-    w35 = q[3];
-    w36 = cos(w35);
-    work[9] = w36;
+    w36 = cosine[2];
     w37 = 0.5408292849391831;
     w38 = w36 * w21;
-    w35 = sin(w35);
-    work[10] = w35;
+    w35 = sine[2];
     w39 = w35 * w7;
     w38 = w38 - w39;
     w39 = w36 * w20;
@@ -185,13 +217,10 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w54 = w54 - w56;
     w57 = w49 * w54;
     w41 = w41 - w57;
-    w57 = q[4];
-    w58 = cos(w57);
-    work[11] = w58;
+    w58 = cosine[3];
     w59 = 0.024230847133882086;
     w60 = w58 * w38;
-    w57 = sin(w57);
-    work[12] = w57;
+    w57 = sine[3];
     w61 = w57 * w24;
     w60 = w60 + w61;
     w61 = w58 * w40;
@@ -259,12 +288,10 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w80 = w74 + w80;
     w84 = w71 * w80;
     w63 = w63 + w84;
-    w84 = q[5];
-    w85 = cos(w84);
-    work[13] = w85;
+    w85 = cosine[4];
     w86 = -0.0008841235305078066;
     w87 = w85 * w60;
-    w84 = sin(w84);
+    w84 = sine[4];
     w88 = w84 * w43;
     w87 = w87 - w88;
     w88 = w85 * w62;
@@ -327,11 +354,10 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w103 = w103 + w83;
     w83 = w98 * w103;
     w90 = w90 + w83;
-    w83 = q[6];
-    w105 = cos(w83);
+    w105 = cosine[5];
     w106 = 0.0024209437785212284;
     w107 = w105 * w87;
-    w83 = sin(w83);
+    w83 = sine[5];
     w108 = w83 * w65;
     w107 = w107 - w108;
     w108 = w105 * w89;
@@ -602,7 +628,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w90 = w35 * w119;
     w124 = w124 - w90;
     w22 = w22 + w124;
-    work[14] = w22;
     w124 = w17 * w22;
     w90 = w23 * w21;
     w123 = w28 * w7;
@@ -654,7 +679,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w63 = w63 + w135;
     w121 = w121 - w63;
     w38 = w38 + w121;
-    work[15] = w38;
     w78 = w49 * w78;
     w104 = w40 * w104;
     w78 = w78 - w104;
@@ -669,7 +693,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w108 = w51 * w108;
     w108 = w38 + w108;
     w90 = w90 - w108;
-    work[16] = w90;
     w108 = w14 * w90;
     w124 = w124 - w108;
     w52 = w52 + w7;
@@ -680,7 +703,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w79 = w35 * w79;
     w78 = w78 - w79;
     w52 = w52 + w78;
-    work[17] = w52;
     w78 = w14 * w52;
     w53 = w20 * w53;
     w79 = w25 * w25;
@@ -692,7 +714,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w100 = w100 + w102;
     w100 = w100 - w133;
     w53 = w53 - w100;
-    work[18] = w53;
     w133 = w17 * w53;
     w78 = w78 + w133;
     w78 = w34 * w78;
@@ -704,7 +725,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w133 = w3 * w4;
     w78 = w78 + w133;
     w124 = w124 - w78;
-    work[19] = w124;
     w6 = w6 * w124;
     w12 = w5 * w12;
     w6 = w6 + w12;
@@ -729,7 +749,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w100 = w51 * w100;
     w41 = w41 - w100;
     w21 = w21 + w41;
-    work[20] = w21;
     w6 = w6 - w21;
     w6 = w1 * w6;
     w8 = w8 + w6;
@@ -761,7 +780,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w19 = w57 * w116;
     w123 = w58 * w56;
     w19 = w19 - w123;
-    work[21] = w19;
     w123 = w81 * w19;
     w25 = w25 - w123;
     w123 = w36 * w25;
@@ -772,7 +790,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w100 = w31 + w100;
     w24 = w35 * w100;
     w123 = w123 - w24;
-    work[22] = w123;
     w24 = w17 * w123;
     w119 = w84 * w119;
     w12 = w77 * w119;
@@ -785,19 +802,16 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w56 = w58 * w114;
     w41 = w41 - w56;
     w12 = w12 - w41;
-    work[23] = w12;
     w41 = w35 * w116;
     w56 = w36 * w119;
     w41 = w41 + w56;
     w41 = w51 * w41;
     w41 = w12 + w41;
-    work[24] = w41;
     w56 = w14 * w41;
     w24 = w24 + w56;
     w116 = w36 * w116;
     w119 = w35 * w119;
     w116 = w116 - w119;
-    work[25] = w116;
     w119 = w14 * w116;
     w56 = w17 * w19;
     w119 = w119 + w56;
@@ -809,19 +823,14 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w25 = w25 + w100;
     w100 = w51 * w19;
     w25 = w25 + w100;
-    work[26] = w25;
     w100 = w1 * w25;
     w24 = w24 - w100;
-    work[27] = w24;
     w100 = w8 * w24;
-    work[28] = w100;
     w119 = tau[6];
     w119 = w119 - w95;
-    work[29] = w119;
     w95 = w100 * w119;
     w0 = w0 + w95;
     w95 = w8 * w114;
-    work[30] = w95;
     w56 = w95 * w24;
     w78 = w105 * w83;
     w133 = w106 * w78;
@@ -840,7 +849,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w96 = w96 - w114;
     w101 = w84 * w96;
     w133 = w133 - w101;
-    work[31] = w133;
     w101 = w58 * w133;
     w79 = w106 * w79;
     w105 = -0.000790217436631504;
@@ -852,17 +860,14 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w105 = w105 * w32;
     w118 = w79 + w105;
     w97 = w97 + w118;
-    work[32] = w97;
     w118 = w57 * w97;
     w101 = w101 + w118;
     w118 = 0.068832705569;
     w83 = w118 * w85;
     w128 = w128 + w32;
     w32 = w84 * w128;
-    work[33] = w32;
     w83 = w83 - w32;
     w78 = w57 * w83;
-    work[34] = w78;
     w111 = w81 * w78;
     w101 = w101 - w111;
     w111 = w36 * w101;
@@ -873,7 +878,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w96 = w94 + w96;
     w75 = w35 * w96;
     w111 = w111 - w75;
-    work[35] = w111;
     w75 = w17 * w111;
     w118 = w118 * w84;
     w128 = w85 * w128;
@@ -886,19 +890,16 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w66 = w58 * w97;
     w108 = w108 - w66;
     w55 = w55 - w108;
-    work[36] = w55;
     w108 = w35 * w83;
     w66 = w36 * w118;
     w108 = w108 + w66;
     w108 = w51 * w108;
     w108 = w55 + w108;
-    work[37] = w108;
     w66 = w14 * w108;
     w75 = w75 + w66;
     w83 = w36 * w83;
     w118 = w35 * w118;
     w83 = w83 - w118;
-    work[38] = w83;
     w118 = w14 * w83;
     w66 = w17 * w78;
     w118 = w118 + w66;
@@ -910,30 +911,22 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w101 = w101 + w96;
     w96 = w51 * w78;
     w101 = w101 + w96;
-    work[39] = w101;
     w96 = w1 * w101;
     w75 = w75 - w96;
     w56 = w56 - w75;
-    work[40] = w56;
     w114 = w95 * w114;
     w114 = w97 - w114;
-    work[41] = w114;
     w75 = w56 / w114;
-    work[42] = w75;
     w96 = tau[5];
     w96 = w96 - w80;
     w80 = w95 * w119;
     w96 = w96 - w80;
-    work[43] = w96;
     w80 = w75 * w96;
     w0 = w0 - w80;
-    work[44] = w0;
     w80 = w8 * w31;
-    work[45] = w80;
     w118 = w80 * w24;
     w106 = w106 - w79;
     w86 = w86 + w106;
-    work[46] = w86;
     w117 = w117 + w105;
     w105 = w86 - w117;
     w106 = w85 * w84;
@@ -949,7 +942,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w69 = w69 - w94;
     w66 = w57 * w69;
     w79 = w79 - w66;
-    work[47] = w79;
     w84 = w98 * w84;
     w128 = w128 - w84;
     w136 = w136 + w128;
@@ -957,30 +949,22 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w71 = w71 - w127;
     w127 = w57 * w71;
     w128 = w128 - w127;
-    work[48] = w128;
     w127 = w81 * w128;
-    work[49] = w127;
     w84 = w79 - w127;
     w66 = w36 * w84;
     w105 = w105 * w6;
     w106 = w106 + w106;
     w91 = w91 * w106;
     w105 = w105 + w91;
-    work[50] = w105;
     w117 = w117 + w105;
     w70 = w70 + w117;
-    work[51] = w70;
     w117 = w77 * w128;
-    work[52] = w117;
     w91 = w70 + w117;
     w106 = w35 * w91;
     w66 = w66 - w106;
-    work[53] = w66;
     w106 = w17 * w66;
     w71 = w58 * w71;
-    work[54] = w71;
     w136 = w57 * w136;
-    work[55] = w136;
     w6 = w71 + w136;
     w82 = w35 * w6;
     w82 = w51 * w82;
@@ -988,16 +972,12 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w67 = w57 * w67;
     w69 = w58 * w69;
     w67 = w67 + w69;
-    work[56] = w67;
     w104 = w104 - w67;
-    work[57] = w104;
     w82 = w82 - w104;
-    work[58] = w82;
     w69 = w14 * w82;
     w106 = w106 - w69;
     w69 = w17 * w128;
     w6 = w36 * w6;
-    work[59] = w6;
     w121 = w14 * w6;
     w69 = w69 - w121;
     w69 = w34 * w69;
@@ -1008,161 +988,95 @@ static PANDA_NOINLINE void panda_forward_dynamics_part0(const double *q, const d
     w84 = w84 + w91;
     w91 = w51 * w128;
     w84 = w84 + w91;
-    work[60] = w84;
     w91 = w1 * w84;
     w106 = w106 - w91;
     w118 = w118 - w106;
     w106 = w95 * w31;
     w94 = w94 - w106;
     w106 = w94 / w114;
-    work[61] = w106;
     w91 = w106 * w56;
     w118 = w118 - w91;
-    work[62] = w118;
     w31 = w80 * w31;
     w31 = w70 - w31;
     w94 = w106 * w94;
     w31 = w31 - w94;
-    work[63] = w31;
     w94 = w118 / w31;
-    work[64] = w94;
     w91 = tau[4];
     w91 = w91 - w54;
     w54 = w80 * w119;
     w91 = w91 - w54;
     w54 = w106 * w96;
     w91 = w91 - w54;
-    work[65] = w91;
-}
-
-/* panda_forward_dynamics, part 2 of 2. */
-static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, double *qdd, double *work)
-{
-    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
-    double w24, w25, w26, w28, w29, w30, w31, w32, w34, w35, w36, w37;
-    double w38, w40, w41, w42, w45, w47, w48, w49, w51, w52, w53, w54;
-    double w55, w56, w57, w58, w59, w64, w66, w67, w69, w70, w71, w75;
-    double w77, w78, w79, w80, w81, w82, w83, w84, w85, w86, w90, w91;
-    double w94, w95, w96, w97, w98, w100, w101, w102, w104, w105, w106, w108;
-    double w111, w114, w116, w117, w118, w119, w123, w124, w127, w128, w133, w136;
-    w94 = work[64];
-    w91 = work[65];
     w54 = w94 * w91;
-    w0 = work[44];
     w0 = w0 - w54;
-    w8 = 203.68042513969147;
-    w12 = work[23];
     w54 = w8 * w12;
-    w24 = work[27];
     w69 = w54 * w24;
-    w136 = work[55];
-    w71 = work[54];
     w136 = w136 + w71;
-    w77 = -0.0825;
     w71 = w77 * w136;
-    w86 = work[46];
-    w105 = work[50];
     w86 = w86 - w105;
-    w59 = 0.024230847133882086;
     w59 = w59 + w86;
-    w97 = work[32];
     w86 = w59 - w97;
-    w58 = work[11];
-    w57 = work[12];
     w58 = w58 * w57;
     w105 = w86 * w58;
-    w64 = -0.0015152444733270301;
-    w133 = work[31];
     w64 = w64 - w133;
     w57 = w57 * w57;
     w133 = w57 + w57;
-    w102 = 1.0;
     w133 = w102 - w133;
     w133 = w64 * w133;
     w105 = w105 + w133;
     w71 = w71 - w105;
-    w45 = 0.0039053550262761003;
     w45 = w45 + w71;
-    w36 = work[9];
     w71 = w36 * w45;
-    w81 = 0.384;
     w105 = w81 * w136;
-    w67 = work[56];
     w105 = w105 - w67;
-    w47 = -0.0016444875773692705;
     w47 = w47 + w105;
-    w35 = work[10];
     w105 = w35 * w47;
     w71 = w71 - w105;
-    w17 = work[7];
     w105 = w17 * w71;
     w86 = w86 * w57;
     w58 = w58 + w58;
     w64 = w64 * w58;
     w86 = w86 + w64;
     w97 = w97 + w86;
-    w98 = -0.068832705569;
-    w85 = work[13];
     w98 = w98 * w85;
-    w32 = work[33];
     w32 = w32 + w98;
     w81 = w81 * w32;
-    w117 = work[52];
     w117 = w117 + w81;
     w117 = w117 + w117;
     w97 = w97 + w117;
-    w48 = 0.6325240572528141;
     w48 = w48 + w97;
-    w40 = -0.49008027465000004;
-    w128 = work[48];
     w40 = w40 + w128;
     w97 = w36 * w40;
-    w49 = 1.720683553603;
     w49 = w49 + w32;
     w117 = w35 * w49;
     w97 = w97 - w117;
-    w51 = 0.0825;
     w117 = w51 * w97;
     w117 = w48 + w117;
-    w14 = work[8];
     w81 = w14 * w117;
     w105 = w105 + w81;
     w49 = w36 * w49;
     w40 = w35 * w40;
     w81 = w49 + w40;
     w98 = w14 * w81;
-    w34 = -0.316;
     w98 = w34 * w98;
     w105 = w105 - w98;
-    w2 = work[0];
     w105 = w2 * w105;
     w45 = w35 * w45;
     w47 = w36 * w47;
     w45 = w45 + w47;
-    w1 = work[3];
     w47 = w1 * w45;
     w105 = w105 - w47;
     w69 = w69 - w105;
-    w95 = work[30];
     w105 = w95 * w12;
-    w55 = work[36];
     w55 = w55 - w105;
-    w114 = work[41];
     w105 = w55 / w114;
-    w56 = work[40];
     w47 = w105 * w56;
     w69 = w69 - w47;
-    w80 = work[45];
     w47 = w80 * w12;
-    w104 = work[57];
     w104 = w104 - w47;
-    w106 = work[61];
     w47 = w106 * w55;
     w104 = w104 - w47;
-    w31 = work[63];
     w47 = w104 / w31;
-    w118 = work[62];
     w98 = w47 * w118;
     w69 = w69 - w98;
     w12 = w54 * w12;
@@ -1173,40 +1087,31 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     w12 = w12 - w104;
     w104 = w69 / w12;
     w55 = tau[3];
-    w38 = work[15];
     w55 = w55 - w38;
-    w119 = work[29];
     w38 = w54 * w119;
     w55 = w55 - w38;
-    w96 = work[43];
     w38 = w105 * w96;
     w55 = w55 - w38;
     w38 = w47 * w91;
     w55 = w55 - w38;
     w38 = w104 * w55;
     w0 = w0 - w38;
-    w25 = work[26];
     w38 = w8 * w25;
     w98 = w38 * w24;
     w59 = w59 - w86;
     w86 = 0.768;
     w86 = w86 * w32;
     w59 = w59 + w86;
-    w37 = 0.5408292849391831;
     w37 = w37 + w59;
     w59 = -0.165;
     w59 = w59 * w128;
-    w70 = work[51];
     w70 = w70 + w59;
     w59 = w37 - w70;
     w36 = w36 * w35;
     w86 = w59 * w36;
     w77 = w77 * w32;
-    w127 = work[49];
     w77 = w77 + w127;
-    w79 = work[47];
     w79 = w79 - w77;
-    w42 = 0.13876407268546087;
     w42 = w42 + w79;
     w35 = w35 * w35;
     w79 = w35 + w35;
@@ -1216,17 +1121,13 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     w40 = w40 + w49;
     w49 = w51 * w40;
     w86 = w86 - w49;
-    w26 = -0.005487648106562255;
     w26 = w26 + w86;
     w86 = w17 * w26;
-    w28 = -0.0043772571218395825;
     w28 = w28 - w45;
     w49 = w14 * w28;
     w86 = w86 - w49;
-    w20 = 0.684157959872;
     w20 = w20 + w97;
     w49 = w17 * w20;
-    w30 = 0.028227094878000014;
     w30 = w30 + w136;
     w79 = w14 * w30;
     w49 = w49 - w79;
@@ -1241,19 +1142,16 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     w42 = 0.165;
     w42 = w42 * w97;
     w70 = w70 + w42;
-    w29 = 0.12445520614822145;
     w29 = w29 + w70;
     w70 = w1 * w29;
     w49 = w49 - w70;
     w98 = w98 - w49;
     w49 = w95 * w25;
-    w101 = work[39];
     w101 = w101 - w49;
     w49 = w101 / w114;
     w70 = w49 * w56;
     w98 = w98 - w70;
     w70 = w80 * w25;
-    w84 = work[60];
     w84 = w84 - w70;
     w70 = w106 * w101;
     w84 = w84 - w70;
@@ -1279,7 +1177,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     w25 = w25 - w45;
     w45 = w98 / w25;
     w84 = tau[2];
-    w21 = work[20];
     w84 = w84 - w21;
     w21 = w38 * w119;
     w84 = w84 - w21;
@@ -1291,14 +1188,10 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     w84 = w84 - w21;
     w21 = w45 * w84;
     w0 = w0 - w21;
-    w123 = work[22];
     w123 = w14 * w123;
-    w41 = work[24];
     w41 = w17 * w41;
     w123 = w123 - w41;
-    w116 = work[25];
     w116 = w17 * w116;
-    w19 = work[21];
     w19 = w14 * w19;
     w116 = w116 - w19;
     w116 = w34 * w116;
@@ -1306,7 +1199,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     w116 = w8 * w123;
     w19 = w116 * w24;
     w37 = w37 - w59;
-    w18 = 0.011595864095166039;
     w18 = w18 + w37;
     w48 = w48 + w42;
     w42 = w18 - w48;
@@ -1314,14 +1206,12 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     w59 = w42 * w37;
     w51 = w51 * w136;
     w51 = w71 + w51;
-    w23 = -0.00012191242095074308;
     w23 = w23 - w51;
     w51 = w14 * w14;
     w136 = w51 + w51;
     w102 = w102 - w136;
     w102 = w23 * w102;
     w59 = w59 + w102;
-    w13 = 0.01026110182100817;
     w59 = w13 + w59;
     w59 = w2 * w59;
     w26 = w14 * w26;
@@ -1332,19 +1222,14 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     w28 = w20 + w30;
     w28 = w34 * w28;
     w28 = w26 + w28;
-    w15 = 0.0007689361029464;
     w28 = w15 - w28;
     w28 = w1 * w28;
     w59 = w59 + w28;
     w19 = w19 - w59;
-    w111 = work[35];
     w111 = w14 * w111;
-    w108 = work[37];
     w108 = w17 * w108;
     w111 = w111 - w108;
-    w83 = work[38];
     w83 = w17 * w83;
-    w78 = work[34];
     w78 = w14 * w78;
     w83 = w83 - w78;
     w83 = w34 * w83;
@@ -1354,12 +1239,9 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     w83 = w111 / w114;
     w78 = w83 * w56;
     w19 = w19 - w78;
-    w66 = work[53];
     w66 = w14 * w66;
-    w82 = work[58];
     w82 = w17 * w82;
     w66 = w66 + w82;
-    w6 = work[59];
     w6 = w17 * w6;
     w128 = w14 * w128;
     w6 = w6 + w128;
@@ -1410,7 +1292,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     w40 = -w40;
     w40 = w40 + w40;
     w48 = w48 + w40;
-    w11 = 1.03577905475334;
     w11 = w11 + w48;
     w123 = w116 * w123;
     w11 = w11 - w123;
@@ -1424,16 +1305,10 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     w11 = w11 - w26;
     w26 = w19 / w11;
     w71 = tau[1];
-    w7 = work[2];
     w15 = w15 * w7;
-    w10 = work[5];
     w13 = w13 * w10;
     w15 = w15 - w13;
-    w4 = work[4];
-    w124 = work[19];
     w4 = w4 * w124;
-    w5 = work[1];
-    w16 = work[6];
     w5 = w5 * w16;
     w4 = w4 - w5;
     w15 = w15 + w4;
@@ -1443,14 +1318,10 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     w5 = w5 * w2;
     w4 = w4 - w5;
     w15 = w15 + w4;
-    w22 = work[14];
     w22 = w14 * w22;
-    w90 = work[16];
     w90 = w17 * w90;
     w22 = w22 + w90;
-    w52 = work[17];
     w17 = w17 * w52;
-    w53 = work[18];
     w14 = w14 * w53;
     w17 = w17 - w14;
     w34 = w34 * w17;
@@ -1472,12 +1343,10 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     w15 = 0.03733744848940618;
     w18 = w18 - w42;
     w18 = w18 + w40;
-    w9 = 0.9896232897634765;
     w9 = w9 + w18;
     w9 = w9 - w29;
     w18 = w2 * w2;
     w9 = w9 * w18;
-    w3 = -0.00398335888393552;
     w3 = w3 - w86;
     w1 = w1 * w2;
     w1 = w1 + w1;
@@ -1485,10 +1354,8 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     w9 = w9 + w3;
     w29 = w29 + w9;
     w15 = w15 + w29;
-    w100 = work[28];
     w24 = w100 * w24;
     w15 = w15 - w24;
-    w75 = work[42];
     w56 = w75 * w56;
     w15 = w15 - w56;
     w118 = w94 * w118;
@@ -1557,15 +1424,6 @@ static PANDA_NOINLINE void panda_forward_dynamics_part1(const double *tau, doubl
     qdd[6] = w8;
 }
 
-/* qdd = M(q)^-1 (tau - V(q, qd) - G(q)): forward dynamics (M = L^T D L).
- * Operations: 566 add, 6 cos, 21 div, 661 mul, 1 neg, 6 sin */
-void panda_forward_dynamics(const double *q, const double *qd, const double *tau, double *qdd)
-{
-    double work[66]; /* values one part computes and a later one reads */
-    panda_forward_dynamics_part0(q, qd, tau, work);
-    panda_forward_dynamics_part1(tau, qdd, work);
-}
-
 /* Minv = M(q)^-1, symmetric positive definite (M = L^T D L).
  * Operations: 335 add, 6 cos, 36 div, 6 inv, 357 mul, 3 neg, 6 sin */
 void panda_mass_matrix_inverse(const double *q, double *Minv)
@@ -1576,17 +1434,26 @@ void panda_mass_matrix_inverse(const double *q, double *Minv)
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59;
     double w60, w61, w62, w63, w64, w65;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[1];
+    angle[1] = q[2];
+    angle[2] = q[3];
+    angle[3] = q[4];
+    angle[4] = q[5];
+    angle[5] = q[6];
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    panda_sincos(8, angle, sine, cosine);
     w0 = 0.03733744848940618;
     w1 = 0.12445520614822145;
     w2 = 0.027133159263935516;
     w3 = 0.004909651967360946;
     w4 = 0.176;
     w5 = 0.007735484874;
-    w6 = q[6];
-    w7 = cos(w6);
+    w7 = cosine[5];
     w8 = w5 * w7;
     w9 = -0.0031274395439999996;
-    w6 = sin(w6);
+    w6 = sine[5];
     w10 = w9 * w6;
     w10 = w8 - w10;
     w4 = w4 * w10;
@@ -1602,8 +1469,7 @@ void panda_mass_matrix_inverse(const double *q, double *Minv)
     w15 = w12 - w14;
     w11 = w11 + w15;
     w15 = w11 - w3;
-    w17 = q[5];
-    w18 = sin(w17);
+    w18 = sine[4];
     w19 = w18 * w18;
     w20 = w15 * w19;
     w21 = 0.005511034382675315;
@@ -1613,7 +1479,7 @@ void panda_mass_matrix_inverse(const double *q, double *Minv)
     w25 = w24 * w6;
     w23 = w23 - w25;
     w21 = w21 - w23;
-    w17 = cos(w17);
+    w17 = cosine[4];
     w25 = w17 * w18;
     w26 = w25 + w25;
     w26 = w21 * w26;
@@ -1621,8 +1487,7 @@ void panda_mass_matrix_inverse(const double *q, double *Minv)
     w3 = w3 + w20;
     w2 = w2 + w3;
     w3 = -0.165;
-    w26 = q[4];
-    w27 = cos(w26);
+    w27 = cosine[3];
     w28 = -0.014653732538;
     w29 = 0.16496755269500002;
     w29 = w29 + w10;
@@ -1632,7 +1497,7 @@ void panda_mass_matrix_inverse(const double *q, double *Minv)
     w31 = w10 - w31;
     w28 = w28 + w31;
     w31 = w27 * w28;
-    w26 = sin(w26);
+    w26 = sine[3];
     w32 = 0.067870631425;
     w5 = w5 * w6;
     w9 = w9 * w7;
@@ -1687,8 +1552,7 @@ void panda_mass_matrix_inverse(const double *q, double *Minv)
     w34 = w34 + w13;
     w33 = w33 + w34;
     w34 = w33 - w3;
-    w13 = q[3];
-    w38 = sin(w13);
+    w38 = sine[2];
     w39 = w38 * w38;
     w40 = w34 * w39;
     w41 = 0.13876407268546087;
@@ -1714,7 +1578,7 @@ void panda_mass_matrix_inverse(const double *q, double *Minv)
     w19 = w19 + w43;
     w19 = w15 - w19;
     w41 = w41 + w19;
-    w13 = cos(w13);
+    w13 = cosine[2];
     w19 = w13 * w38;
     w44 = w19 + w19;
     w44 = w41 * w44;
@@ -1745,8 +1609,7 @@ void panda_mass_matrix_inverse(const double *q, double *Minv)
     w33 = w33 + w20;
     w44 = w33 + w44;
     w20 = w48 - w44;
-    w30 = q[2];
-    w49 = sin(w30);
+    w49 = sine[1];
     w50 = w49 * w49;
     w51 = w20 * w50;
     w52 = -0.00012191242095074308;
@@ -1776,7 +1639,7 @@ void panda_mass_matrix_inverse(const double *q, double *Minv)
     w21 = w35 * w54;
     w21 = w55 + w21;
     w52 = w52 - w21;
-    w30 = cos(w30);
+    w30 = cosine[1];
     w21 = w30 * w49;
     w4 = w21 + w21;
     w4 = w52 * w4;
@@ -1792,8 +1655,7 @@ void panda_mass_matrix_inverse(const double *q, double *Minv)
     w48 = w48 + w56;
     w3 = w3 + w48;
     w3 = w3 - w1;
-    w48 = q[1];
-    w57 = sin(w48);
+    w57 = sine[0];
     w58 = w57 * w57;
     w3 = w3 * w58;
     w58 = -0.00398335888393552;
@@ -1824,7 +1686,7 @@ void panda_mass_matrix_inverse(const double *q, double *Minv)
     w41 = w4 * w41;
     w34 = w34 + w41;
     w58 = w58 - w34;
-    w48 = cos(w48);
+    w48 = cosine[0];
     w41 = w48 * w57;
     w41 = w41 + w41;
     w58 = w58 * w41;

@@ -7,9 +7,10 @@
  * q, qd, qdd, V, G and tau hold PLANAR2_NDOF doubles (rad or m, per joint; torques in
  * N m, forces in N); M holds PLANAR2_NDOF * PLANAR2_NDOF doubles, row-major.
  * Gravity: (0.0, -9.81, 0.0) m/s^2 in the base frame.
- * C99, straight-line code: no allocation, no global or static state, reentrant.
+ * C99: no allocation, no global or static state, reentrant; straight-line code, each joint's sine
+ * and cosine computed once per call (planar2_sincos, in each unit that needs it).
  * Defined in these translation units (compile every .c of this folder; manifest.json: sources):
- *     planar2_dynamics.c: mass_matrix, coriolis, gravity, inverse_dynamics
+ *     planar2_dynamics.c: mass_matrix, coriolis, gravity, bias, inverse_dynamics
  *     planar2_coriolis_matrix.c: coriolis_matrix
  *     planar2_regressor.c: regressor
  *     planar2_base_regressor.c: base_regressor
@@ -69,6 +70,9 @@ void planar2_coriolis(const double *q, const double *qd, double *V);
 
 /* G(q): gravity torques (thesis eq. 22, errata sign). */
 void planar2_gravity(const double *q, double *G);
+
+/* V(q, qd) + G(q): Coriolis, centripetal and gravity torques in one pass (Pinocchio's nonLinearEffects). */
+void planar2_bias(const double *q, const double *qd, double *bias);
 
 /* tau = M(q) qdd + V(q, qd) + G(q) (thesis eq. 18). */
 void planar2_inverse_dynamics(const double *q, const double *qd, const double *qdd, double *tau);

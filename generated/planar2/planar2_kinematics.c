@@ -6,24 +6,72 @@
 #include "planar2_dynamics.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* sine[i] = sin(angle[i]) and cosine[i] = cos(angle[i]) for i < count (a multiple of 4): the
+ * joints' sines and cosines, once per call, in one branch-free loop that compilers vectorise;
+ * every lane runs the same IEEE operations, so the bits do not depend on the CPU. x = k pi/2 + r
+ * (pi/2 in three parts, Cody-Waite), fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4],
+ * placed by k mod 4; |x| > 100000.0, infinities and NaN: the C library (gen/emit/trig.py). */
+static inline void planar2_sincos(int count, const double *angle, double *sine, double *cosine)
+{
+    int i;
+    double outside = 0.0;
+    for (i = 0; i < count; ++i) {
+        double x = angle[i], shifted = x * 0x1.45f306dc9c883p-1 + 0x1.8p52, k = shifted - 0x1.8p52;
+        double a = x - k * 0x1.921fb54400000p+0, t = k * 0x1.0b4611a600000p-34, r = a - t, y, z, v, s, c, u;
+        uint64_t quadrant, swap, s_bits, c_bits;
+        t = k * 0x1.3198a2e037073p-69 - ((a - r) - t);
+        a = r - t;
+        y = (r - a) - t; /* r + y = x - k pi/2 */
+        r = a;
+        z = r * r;
+        v = z * r;
+        s = r - ((z * (0.5 * y - v * (0x1.111111110f8a6p-7 + z * (-0x1.a01a019c161d5p-13 + z * (0x1.71de357b1fe7dp-19
+            + z * (-0x1.ae5e68a2b9cebp-26 + z * 0x1.5d93a5acfd57cp-33))))) - y) - v * -0x1.5555555555549p-3);
+        u = 1.0 - 0.5 * z;
+        c = u + (((1.0 - u) - 0.5 * z) + (z * z * (0x1.555555555554cp-5 + z * (-0x1.6c16c16c15177p-10
+            + z * (0x1.a01a019cb1590p-16 + z * (-0x1.27e4f809c52adp-22 + z * (0x1.1ee9ebdb4b1c4p-29
+            + z * -0x1.8fae9be8838d4p-37))))) - r * y));
+        memcpy(&quadrant, &shifted, sizeof quadrant); /* its low bits are k's */
+        memcpy(&s_bits, &s, sizeof s_bits);
+        memcpy(&c_bits, &c, sizeof c_bits);
+        swap = (s_bits ^ c_bits) & ((uint64_t)0 - (quadrant & 1u));
+        s_bits ^= swap ^ ((quadrant & 2u) << 62);
+        c_bits ^= swap ^ (((quadrant + 1u) & 2u) << 62);
+        memcpy(&sine[i], &s_bits, sizeof s_bits);
+        memcpy(&cosine[i], &c_bits, sizeof c_bits);
+        outside += fabs(x) <= 100000.0 ? 0.0 : 1.0;
+    }
+    if (outside != 0.0) {
+        for (i = 0; i < count; ++i) {
+            if (!(fabs(angle[i]) <= 100000.0)) {
+                sine[i] = sin(angle[i]);
+                cosine[i] = cos(angle[i]);
+            }
+        }
+    }
+}
 
 /* T_links: the 4x4 pose of every link frame 1..N in the base frame, stacked (T_links[4 N][4]).
  * Operations: 5 add, 2 cos, 4 mul, 2 neg, 2 sin */
 void planar2_link_poses(const double *q, double *T_links)
 {
-    double w0, w1, w2, w3, w4, w5, w6, w7;
-    w0 = q[0];
-    w1 = cos(w0);
+    double w0, w1, w3, w4, w5, w6, w7;
+    double angle[4], sine[4], cosine[4];
+    angle[0] = q[0];
+    angle[1] = q[1];
+    angle[2] = 0.0;
+    angle[3] = 0.0;
+    planar2_sincos(4, angle, sine, cosine);
+    w1 = cosine[0];
     T_links[0] = w1;
-    w0 = sin(w0);
+    w0 = sine[0];
     T_links[4] = w0;
-    w2 = 0.0;
-    T_links[8] = w2;
-    T_links[12] = w2;
-    w3 = q[1];
-    w4 = cos(w3);
+    w4 = cosine[1];
     w5 = w1 * w4;
-    w3 = sin(w3);
+    w3 = sine[1];
     w6 = w0 * w3;
     w5 = w5 - w6;
     T_links[16] = w5;
@@ -31,52 +79,58 @@ void planar2_link_poses(const double *q, double *T_links)
     w3 = w1 * w3;
     w6 = w4 + w3;
     T_links[20] = w6;
-    T_links[24] = w2;
-    T_links[28] = w2;
     w7 = -w0;
     T_links[1] = w7;
     T_links[5] = w1;
-    T_links[9] = w2;
-    T_links[13] = w2;
     w3 = w3 + w4;
     w3 = -w3;
     T_links[17] = w3;
     T_links[21] = w5;
-    T_links[25] = w2;
-    T_links[29] = w2;
-    T_links[2] = w2;
-    T_links[6] = w2;
     w3 = 1.0;
     T_links[10] = w3;
-    T_links[14] = w2;
-    T_links[18] = w2;
-    T_links[22] = w2;
     T_links[26] = w3;
-    T_links[30] = w2;
     T_links[3] = w1;
     T_links[7] = w0;
-    T_links[11] = w2;
     T_links[15] = w3;
     w5 = w5 + w1;
     T_links[19] = w5;
     w6 = w6 + w0;
     T_links[23] = w6;
-    T_links[27] = w2;
     T_links[31] = w3;
+    T_links[2] = 0.0;
+    T_links[6] = 0.0;
+    T_links[8] = 0.0;
+    T_links[9] = 0.0;
+    T_links[11] = 0.0;
+    T_links[12] = 0.0;
+    T_links[13] = 0.0;
+    T_links[14] = 0.0;
+    T_links[18] = 0.0;
+    T_links[22] = 0.0;
+    T_links[24] = 0.0;
+    T_links[25] = 0.0;
+    T_links[27] = 0.0;
+    T_links[28] = 0.0;
+    T_links[29] = 0.0;
+    T_links[30] = 0.0;
 }
 
 /* T: the 4x4 pose of the tool frame in the base frame.
  * Operations: 5 add, 2 cos, 4 mul, 1 neg, 2 sin */
 void planar2_tool_pose(const double *q, double *T)
 {
-    double w0, w1, w2, w3, w4, w5, w6;
-    w0 = q[0];
-    w1 = cos(w0);
-    w2 = q[1];
-    w3 = cos(w2);
+    double w0, w1, w2, w3, w4, w5;
+    double angle[4], sine[4], cosine[4];
+    angle[0] = q[0];
+    angle[1] = q[1];
+    angle[2] = 0.0;
+    angle[3] = 0.0;
+    planar2_sincos(4, angle, sine, cosine);
+    w1 = cosine[0];
+    w3 = cosine[1];
     w4 = w1 * w3;
-    w0 = sin(w0);
-    w2 = sin(w2);
+    w0 = sine[0];
+    w2 = sine[1];
     w5 = w0 * w2;
     w4 = w4 - w5;
     T[0] = w4;
@@ -84,40 +138,43 @@ void planar2_tool_pose(const double *q, double *T)
     w2 = w1 * w2;
     w5 = w3 + w2;
     T[4] = w5;
-    w6 = 0.0;
-    T[8] = w6;
-    T[12] = w6;
     w2 = w2 + w3;
     w2 = -w2;
     T[1] = w2;
     T[5] = w4;
-    T[9] = w6;
-    T[13] = w6;
-    T[2] = w6;
-    T[6] = w6;
     w2 = 1.0;
     T[10] = w2;
-    T[14] = w6;
     w4 = w4 + w1;
     T[3] = w4;
     w5 = w5 + w0;
     T[7] = w5;
-    T[11] = w6;
     T[15] = w2;
+    T[2] = 0.0;
+    T[6] = 0.0;
+    T[8] = 0.0;
+    T[9] = 0.0;
+    T[11] = 0.0;
+    T[12] = 0.0;
+    T[13] = 0.0;
+    T[14] = 0.0;
 }
 
 /* T and the tool's 6 x N geometric Jacobian J (rows v, w; base-frame axes).
  * Operations: 5 add, 2 cos, 4 mul, 3 neg, 2 sin */
 void planar2_tool_jacobian(const double *q, double *T, double *J)
 {
-    double w0, w1, w2, w3, w4, w5, w6;
-    w0 = q[0];
-    w1 = cos(w0);
-    w2 = q[1];
-    w3 = cos(w2);
+    double w0, w1, w2, w3, w4, w5;
+    double angle[4], sine[4], cosine[4];
+    angle[0] = q[0];
+    angle[1] = q[1];
+    angle[2] = 0.0;
+    angle[3] = 0.0;
+    planar2_sincos(4, angle, sine, cosine);
+    w1 = cosine[0];
+    w3 = cosine[1];
     w4 = w1 * w3;
-    w0 = sin(w0);
-    w2 = sin(w2);
+    w0 = sine[0];
+    w2 = sine[1];
     w5 = w0 * w2;
     w4 = w4 - w5;
     T[0] = w4;
@@ -125,54 +182,57 @@ void planar2_tool_jacobian(const double *q, double *T, double *J)
     w2 = w1 * w2;
     w5 = w3 + w2;
     T[4] = w5;
-    w6 = 0.0;
-    T[8] = w6;
-    T[12] = w6;
     w2 = w2 + w3;
     w2 = -w2;
     T[1] = w2;
     T[5] = w4;
-    T[9] = w6;
-    T[13] = w6;
-    T[2] = w6;
-    T[6] = w6;
     w2 = 1.0;
     T[10] = w2;
-    T[14] = w6;
     w1 = w4 + w1;
     T[3] = w1;
     w0 = w5 + w0;
     T[7] = w0;
-    T[11] = w6;
     T[15] = w2;
     w0 = -w0;
     J[0] = w0;
     J[2] = w1;
-    J[4] = w6;
-    J[6] = w6;
-    J[8] = w6;
     J[10] = w2;
     w5 = -w5;
     J[1] = w5;
     J[3] = w4;
-    J[5] = w6;
-    J[7] = w6;
-    J[9] = w6;
     J[11] = w2;
+    T[2] = 0.0;
+    T[6] = 0.0;
+    T[8] = 0.0;
+    T[9] = 0.0;
+    T[11] = 0.0;
+    T[12] = 0.0;
+    T[13] = 0.0;
+    T[14] = 0.0;
+    J[4] = 0.0;
+    J[5] = 0.0;
+    J[6] = 0.0;
+    J[7] = 0.0;
+    J[8] = 0.0;
+    J[9] = 0.0;
 }
 
 /* T and the tool's 6 x N geometric Jacobian J (rows v, w; tool-frame axes).
  * Operations: 8 add, 2 cos, 10 mul, 1 neg, 2 sin */
 void planar2_tool_jacobian_local(const double *q, double *T, double *J)
 {
-    double w0, w1, w2, w3, w4, w5, w6, w7;
-    w0 = q[0];
-    w1 = cos(w0);
-    w2 = q[1];
-    w3 = cos(w2);
+    double w0, w1, w2, w3, w4, w5, w7;
+    double angle[4], sine[4], cosine[4];
+    angle[0] = q[0];
+    angle[1] = q[1];
+    angle[2] = 0.0;
+    angle[3] = 0.0;
+    planar2_sincos(4, angle, sine, cosine);
+    w1 = cosine[0];
+    w3 = cosine[1];
     w4 = w1 * w3;
-    w0 = sin(w0);
-    w2 = sin(w2);
+    w0 = sine[0];
+    w2 = sine[1];
     w5 = w0 * w2;
     w4 = w4 - w5;
     T[0] = w4;
@@ -180,25 +240,16 @@ void planar2_tool_jacobian_local(const double *q, double *T, double *J)
     w2 = w1 * w2;
     w5 = w3 + w2;
     T[4] = w5;
-    w6 = 0.0;
-    T[8] = w6;
-    T[12] = w6;
     w2 = w2 + w3;
     w3 = -w2;
     T[1] = w3;
     T[5] = w4;
-    T[9] = w6;
-    T[13] = w6;
-    T[2] = w6;
-    T[6] = w6;
     w3 = 1.0;
     T[10] = w3;
-    T[14] = w6;
     w1 = w4 + w1;
     T[3] = w1;
     w0 = w5 + w0;
     T[7] = w0;
-    T[11] = w6;
     T[15] = w3;
     w5 = w5 * w1;
     w7 = w4 * w0;
@@ -208,19 +259,27 @@ void planar2_tool_jacobian_local(const double *q, double *T, double *J)
     w1 = w4 * w1;
     w0 = w0 + w1;
     J[2] = w0;
-    J[4] = w6;
-    J[6] = w6;
-    J[8] = w6;
     J[10] = w3;
-    J[1] = w6;
     w2 = w2 * w2;
     w4 = w4 * w4;
     w2 = w2 + w4;
     J[3] = w2;
-    J[5] = w6;
-    J[7] = w6;
-    J[9] = w6;
     J[11] = w3;
+    T[2] = 0.0;
+    T[6] = 0.0;
+    T[8] = 0.0;
+    T[9] = 0.0;
+    T[11] = 0.0;
+    T[12] = 0.0;
+    T[13] = 0.0;
+    T[14] = 0.0;
+    J[1] = 0.0;
+    J[4] = 0.0;
+    J[5] = 0.0;
+    J[6] = 0.0;
+    J[7] = 0.0;
+    J[8] = 0.0;
+    J[9] = 0.0;
 }
 
 /* Jdot_qd = (d/dt J) qd: the tool's acceleration (v', w'; base-frame axes) at qdd = 0.
@@ -229,15 +288,19 @@ void planar2_tool_jacobian_dot_qd(const double *q, const double *qd, double *Jdo
 {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12;
+    double angle[4], sine[4], cosine[4];
+    angle[0] = q[0];
+    angle[1] = q[1];
+    angle[2] = 0.0;
+    angle[3] = 0.0;
+    planar2_sincos(4, angle, sine, cosine);
     w0 = qd[0];
-    w1 = q[1];
-    w2 = cos(w1);
-    w3 = q[0];
-    w4 = cos(w3);
+    w2 = cosine[1];
+    w4 = cosine[0];
     w5 = w4 * w0;
     w6 = w2 * w5;
-    w3 = sin(w3);
-    w1 = sin(w1);
+    w3 = sine[0];
+    w1 = sine[1];
     w7 = qd[1];
     w8 = w1 * w7;
     w9 = w3 * w8;
@@ -267,9 +330,8 @@ void planar2_tool_jacobian_dot_qd(const double *q, const double *qd, double *Jdo
     w0 = w0 + w7;
     w0 = -w0;
     Jdot_qd[1] = w0;
-    w0 = 0.0;
-    Jdot_qd[2] = w0;
-    Jdot_qd[3] = w0;
-    Jdot_qd[4] = w0;
-    Jdot_qd[5] = w0;
+    Jdot_qd[2] = 0.0;
+    Jdot_qd[3] = 0.0;
+    Jdot_qd[4] = 0.0;
+    Jdot_qd[5] = 0.0;
 }

@@ -6,6 +6,53 @@
 #include "ur5_dynamics.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* sine[i] = sin(angle[i]) and cosine[i] = cos(angle[i]) for i < count (a multiple of 4): the
+ * joints' sines and cosines, once per call, in one branch-free loop that compilers vectorise;
+ * every lane runs the same IEEE operations, so the bits do not depend on the CPU. x = k pi/2 + r
+ * (pi/2 in three parts, Cody-Waite), fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4],
+ * placed by k mod 4; |x| > 100000.0, infinities and NaN: the C library (gen/emit/trig.py). */
+static inline void ur5_sincos(int count, const double *angle, double *sine, double *cosine)
+{
+    int i;
+    double outside = 0.0;
+    for (i = 0; i < count; ++i) {
+        double x = angle[i], shifted = x * 0x1.45f306dc9c883p-1 + 0x1.8p52, k = shifted - 0x1.8p52;
+        double a = x - k * 0x1.921fb54400000p+0, t = k * 0x1.0b4611a600000p-34, r = a - t, y, z, v, s, c, u;
+        uint64_t quadrant, swap, s_bits, c_bits;
+        t = k * 0x1.3198a2e037073p-69 - ((a - r) - t);
+        a = r - t;
+        y = (r - a) - t; /* r + y = x - k pi/2 */
+        r = a;
+        z = r * r;
+        v = z * r;
+        s = r - ((z * (0.5 * y - v * (0x1.111111110f8a6p-7 + z * (-0x1.a01a019c161d5p-13 + z * (0x1.71de357b1fe7dp-19
+            + z * (-0x1.ae5e68a2b9cebp-26 + z * 0x1.5d93a5acfd57cp-33))))) - y) - v * -0x1.5555555555549p-3);
+        u = 1.0 - 0.5 * z;
+        c = u + (((1.0 - u) - 0.5 * z) + (z * z * (0x1.555555555554cp-5 + z * (-0x1.6c16c16c15177p-10
+            + z * (0x1.a01a019cb1590p-16 + z * (-0x1.27e4f809c52adp-22 + z * (0x1.1ee9ebdb4b1c4p-29
+            + z * -0x1.8fae9be8838d4p-37))))) - r * y));
+        memcpy(&quadrant, &shifted, sizeof quadrant); /* its low bits are k's */
+        memcpy(&s_bits, &s, sizeof s_bits);
+        memcpy(&c_bits, &c, sizeof c_bits);
+        swap = (s_bits ^ c_bits) & ((uint64_t)0 - (quadrant & 1u));
+        s_bits ^= swap ^ ((quadrant & 2u) << 62);
+        c_bits ^= swap ^ (((quadrant + 1u) & 2u) << 62);
+        memcpy(&sine[i], &s_bits, sizeof s_bits);
+        memcpy(&cosine[i], &c_bits, sizeof c_bits);
+        outside += fabs(x) <= 100000.0 ? 0.0 : 1.0;
+    }
+    if (outside != 0.0) {
+        for (i = 0; i < count; ++i) {
+            if (!(fabs(angle[i]) <= 100000.0)) {
+                sine[i] = sin(angle[i]);
+                cosine[i] = cos(angle[i]);
+            }
+        }
+    }
+}
 
 /* Yb(q, qd, qdd): tau = Yb beta, beta = the base parameters.
  * Operations: 283 add, 5 cos, 407 mul, 16 neg, 5 sin */
@@ -15,33 +62,26 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
     double w36, w37, w38, w39, w40, w41, w42;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[1];
+    angle[1] = q[2];
+    angle[2] = q[3];
+    angle[3] = q[4];
+    angle[4] = q[5];
+    angle[5] = 0.0;
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    ur5_sincos(8, angle, sine, cosine);
     w0 = qdd[0];
     Yb[0] = w0;
-    w1 = 0.0;
-    Yb[36] = w1;
-    Yb[72] = w1;
-    Yb[108] = w1;
-    Yb[144] = w1;
-    Yb[180] = w1;
-    Yb[1] = w1;
     w2 = -9.81;
-    w3 = q[1];
-    w4 = cos(w3);
+    w4 = cosine[0];
     w5 = w2 * w4;
     Yb[37] = w5;
-    Yb[73] = w1;
-    Yb[109] = w1;
-    Yb[145] = w1;
-    Yb[181] = w1;
-    Yb[2] = w1;
-    w3 = sin(w3);
+    w3 = sine[0];
     w2 = w2 * w3;
     w6 = -w2;
     Yb[38] = w6;
-    Yb[74] = w1;
-    Yb[110] = w1;
-    Yb[146] = w1;
-    Yb[182] = w1;
     w6 = qd[0];
     w7 = w3 * w6;
     w8 = qd[1];
@@ -57,10 +97,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w10 = w7 * w6;
     w13 = -w10;
     Yb[39] = w13;
-    Yb[75] = w1;
-    Yb[111] = w1;
-    Yb[147] = w1;
-    Yb[183] = w1;
     w13 = w6 * w9;
     w14 = w12 * w4;
     w13 = w13 + w14;
@@ -77,10 +113,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w16 = w6 * w6;
     w13 = w13 - w16;
     Yb[40] = w13;
-    Yb[76] = w1;
-    Yb[112] = w1;
-    Yb[148] = w1;
-    Yb[184] = w1;
     w9 = w8 * w9;
     w13 = w6 * w3;
     w17 = w7 * w4;
@@ -94,10 +126,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[5] = w9;
     w11 = -w11;
     Yb[41] = w11;
-    Yb[77] = w1;
-    Yb[113] = w1;
-    Yb[149] = w1;
-    Yb[185] = w1;
     w14 = w8 * w14;
     w11 = w17 * w4;
     w14 = w14 - w11;
@@ -107,24 +135,15 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w14 = w8 * w7;
     w14 = w0 - w14;
     Yb[42] = w14;
-    Yb[78] = w1;
-    Yb[114] = w1;
-    Yb[150] = w1;
-    Yb[186] = w1;
     w13 = w8 * w13;
     Yb[7] = w13;
     Yb[43] = w17;
-    Yb[79] = w1;
-    Yb[115] = w1;
-    Yb[151] = w1;
-    Yb[187] = w1;
     w13 = 0.425;
     w15 = w15 + w0;
     w15 = w13 * w15;
-    w14 = q[2];
-    w11 = sin(w14);
+    w11 = sine[1];
     w9 = w11 * w3;
-    w14 = cos(w14);
+    w14 = cosine[1];
     w18 = w14 * w4;
     w9 = w9 - w18;
     w18 = w15 * w9;
@@ -172,9 +191,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w28 = w28 + w10;
     Yb[44] = w28;
     Yb[80] = w10;
-    Yb[116] = w1;
-    Yb[152] = w1;
-    Yb[188] = w1;
     w28 = w7 * w21;
     w0 = w11 * w0;
     w12 = w14 * w12;
@@ -203,9 +219,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[45] = w30;
     w30 = -w14;
     Yb[81] = w30;
-    Yb[117] = w1;
-    Yb[153] = w1;
-    Yb[189] = w1;
     w30 = w21 * w9;
     w11 = w19 * w30;
     w5 = w0 * w4;
@@ -214,9 +227,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[10] = w11;
     Yb[46] = w6;
     Yb[82] = w6;
-    Yb[118] = w1;
-    Yb[154] = w1;
-    Yb[190] = w1;
     w6 = w7 * w30;
     w11 = w0 * w9;
     w6 = w6 + w11;
@@ -229,9 +239,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w6 = w20 - w29;
     Yb[47] = w6;
     Yb[83] = w6;
-    Yb[119] = w1;
-    Yb[155] = w1;
-    Yb[191] = w1;
     w30 = w21 * w30;
     w6 = w19 * w9;
     w5 = w7 * w4;
@@ -245,9 +252,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w30 = w0 - w30;
     Yb[48] = w30;
     Yb[84] = w30;
-    Yb[120] = w1;
-    Yb[156] = w1;
-    Yb[192] = w1;
     w30 = w18 * w9;
     w11 = w21 * w11;
     w30 = w30 + w11;
@@ -258,20 +262,13 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w30 = w23 - w30;
     Yb[49] = w30;
     Yb[85] = w30;
-    Yb[121] = w1;
-    Yb[157] = w1;
-    Yb[193] = w1;
     w6 = w21 * w6;
     Yb[14] = w6;
     Yb[50] = w18;
     Yb[86] = w18;
-    Yb[122] = w1;
-    Yb[158] = w1;
-    Yb[194] = w1;
-    w6 = q[3];
-    w30 = sin(w6);
+    w30 = sine[2];
     w11 = w30 * w7;
-    w6 = cos(w6);
+    w6 = cosine[2];
     w5 = w6 * w19;
     w11 = w11 - w5;
     w5 = qd[3];
@@ -354,8 +351,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w13 = w13 - w36;
     Yb[87] = w13;
     Yb[123] = w26;
-    Yb[159] = w1;
-    Yb[195] = w1;
     w13 = w7 * w21;
     w0 = w6 * w0;
     w23 = w30 * w23;
@@ -392,8 +387,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[88] = w5;
     w5 = -w6;
     Yb[124] = w5;
-    Yb[160] = w1;
-    Yb[196] = w1;
     w5 = w21 * w24;
     w30 = w11 * w5;
     w10 = w0 * w9;
@@ -403,8 +396,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[53] = w19;
     Yb[89] = w19;
     Yb[125] = w19;
-    Yb[161] = w1;
-    Yb[197] = w1;
     w19 = w7 * w5;
     w30 = w0 * w24;
     w19 = w19 + w30;
@@ -418,8 +409,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[54] = w23;
     Yb[90] = w23;
     Yb[126] = w23;
-    Yb[162] = w1;
-    Yb[198] = w1;
     w5 = w21 * w5;
     w23 = w7 * w9;
     w34 = w11 * w24;
@@ -434,8 +423,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[55] = w5;
     Yb[91] = w5;
     Yb[127] = w5;
-    Yb[163] = w1;
-    Yb[199] = w1;
     w5 = w18 * w24;
     w30 = w21 * w30;
     w5 = w5 - w30;
@@ -447,19 +434,14 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[56] = w5;
     Yb[92] = w5;
     Yb[128] = w5;
-    Yb[164] = w1;
-    Yb[200] = w1;
     w23 = w21 * w23;
     Yb[21] = w23;
     Yb[57] = w18;
     Yb[93] = w18;
     Yb[129] = w18;
-    Yb[165] = w1;
-    Yb[201] = w1;
-    w23 = q[4];
-    w5 = cos(w23);
+    w5 = cosine[3];
     w30 = w5 * w11;
-    w23 = sin(w23);
+    w23 = sine[3];
     w34 = w23 * w21;
     w30 = w30 - w34;
     w34 = qd[4];
@@ -541,7 +523,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[130] = w36;
     w36 = -w15;
     Yb[166] = w36;
-    Yb[202] = w1;
     w0 = w5 * w0;
     w18 = w23 * w18;
     w0 = w0 - w18;
@@ -589,7 +570,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[131] = w28;
     w28 = -w6;
     Yb[167] = w28;
-    Yb[203] = w1;
     w28 = w21 * w24;
     w29 = w7 * w35;
     w28 = w28 - w29;
@@ -606,7 +586,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[96] = w36;
     Yb[132] = w36;
     Yb[168] = w11;
-    Yb[204] = w1;
     w11 = w30 * w24;
     w36 = w7 * w9;
     w11 = w11 - w36;
@@ -631,7 +610,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[133] = w36;
     w13 = w13 - w22;
     Yb[169] = w13;
-    Yb[205] = w1;
     w13 = w0 * w24;
     w28 = w7 * w28;
     w13 = w13 + w28;
@@ -657,7 +635,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w22 = w7 * w21;
     w22 = w0 + w22;
     Yb[170] = w22;
-    Yb[206] = w1;
     w11 = w7 * w11;
     w22 = w10 * w24;
     w29 = w3 * w35;
@@ -677,7 +654,6 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w34 = w7 * w30;
     w34 = w34 - w10;
     Yb[171] = w34;
-    Yb[207] = w1;
     w34 = w3 * w24;
     w28 = w7 * w28;
     w34 = w34 + w28;
@@ -687,11 +663,9 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     Yb[100] = w13;
     Yb[136] = w13;
     Yb[172] = w3;
-    Yb[208] = w1;
-    w1 = q[5];
-    w13 = cos(w1);
+    w13 = cosine[4];
     w34 = w13 * w30;
-    w1 = sin(w1);
+    w1 = sine[4];
     w28 = w1 * w7;
     w34 = w34 + w28;
     w28 = qd[5];
@@ -971,4 +945,81 @@ void ur5_base_regressor(const double *q, const double *qd, const double *qdd, do
     w21 = w21 * w28;
     Yb[179] = w21;
     Yb[215] = w10;
+    Yb[1] = 0.0;
+    Yb[2] = 0.0;
+    Yb[36] = 0.0;
+    Yb[72] = 0.0;
+    Yb[73] = 0.0;
+    Yb[74] = 0.0;
+    Yb[75] = 0.0;
+    Yb[76] = 0.0;
+    Yb[77] = 0.0;
+    Yb[78] = 0.0;
+    Yb[79] = 0.0;
+    Yb[108] = 0.0;
+    Yb[109] = 0.0;
+    Yb[110] = 0.0;
+    Yb[111] = 0.0;
+    Yb[112] = 0.0;
+    Yb[113] = 0.0;
+    Yb[114] = 0.0;
+    Yb[115] = 0.0;
+    Yb[116] = 0.0;
+    Yb[117] = 0.0;
+    Yb[118] = 0.0;
+    Yb[119] = 0.0;
+    Yb[120] = 0.0;
+    Yb[121] = 0.0;
+    Yb[122] = 0.0;
+    Yb[144] = 0.0;
+    Yb[145] = 0.0;
+    Yb[146] = 0.0;
+    Yb[147] = 0.0;
+    Yb[148] = 0.0;
+    Yb[149] = 0.0;
+    Yb[150] = 0.0;
+    Yb[151] = 0.0;
+    Yb[152] = 0.0;
+    Yb[153] = 0.0;
+    Yb[154] = 0.0;
+    Yb[155] = 0.0;
+    Yb[156] = 0.0;
+    Yb[157] = 0.0;
+    Yb[158] = 0.0;
+    Yb[159] = 0.0;
+    Yb[160] = 0.0;
+    Yb[161] = 0.0;
+    Yb[162] = 0.0;
+    Yb[163] = 0.0;
+    Yb[164] = 0.0;
+    Yb[165] = 0.0;
+    Yb[180] = 0.0;
+    Yb[181] = 0.0;
+    Yb[182] = 0.0;
+    Yb[183] = 0.0;
+    Yb[184] = 0.0;
+    Yb[185] = 0.0;
+    Yb[186] = 0.0;
+    Yb[187] = 0.0;
+    Yb[188] = 0.0;
+    Yb[189] = 0.0;
+    Yb[190] = 0.0;
+    Yb[191] = 0.0;
+    Yb[192] = 0.0;
+    Yb[193] = 0.0;
+    Yb[194] = 0.0;
+    Yb[195] = 0.0;
+    Yb[196] = 0.0;
+    Yb[197] = 0.0;
+    Yb[198] = 0.0;
+    Yb[199] = 0.0;
+    Yb[200] = 0.0;
+    Yb[201] = 0.0;
+    Yb[202] = 0.0;
+    Yb[203] = 0.0;
+    Yb[204] = 0.0;
+    Yb[205] = 0.0;
+    Yb[206] = 0.0;
+    Yb[207] = 0.0;
+    Yb[208] = 0.0;
 }

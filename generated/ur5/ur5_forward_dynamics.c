@@ -6,6 +6,53 @@
 #include "ur5_dynamics.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* sine[i] = sin(angle[i]) and cosine[i] = cos(angle[i]) for i < count (a multiple of 4): the
+ * joints' sines and cosines, once per call, in one branch-free loop that compilers vectorise;
+ * every lane runs the same IEEE operations, so the bits do not depend on the CPU. x = k pi/2 + r
+ * (pi/2 in three parts, Cody-Waite), fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4],
+ * placed by k mod 4; |x| > 100000.0, infinities and NaN: the C library (gen/emit/trig.py). */
+static inline void ur5_sincos(int count, const double *angle, double *sine, double *cosine)
+{
+    int i;
+    double outside = 0.0;
+    for (i = 0; i < count; ++i) {
+        double x = angle[i], shifted = x * 0x1.45f306dc9c883p-1 + 0x1.8p52, k = shifted - 0x1.8p52;
+        double a = x - k * 0x1.921fb54400000p+0, t = k * 0x1.0b4611a600000p-34, r = a - t, y, z, v, s, c, u;
+        uint64_t quadrant, swap, s_bits, c_bits;
+        t = k * 0x1.3198a2e037073p-69 - ((a - r) - t);
+        a = r - t;
+        y = (r - a) - t; /* r + y = x - k pi/2 */
+        r = a;
+        z = r * r;
+        v = z * r;
+        s = r - ((z * (0.5 * y - v * (0x1.111111110f8a6p-7 + z * (-0x1.a01a019c161d5p-13 + z * (0x1.71de357b1fe7dp-19
+            + z * (-0x1.ae5e68a2b9cebp-26 + z * 0x1.5d93a5acfd57cp-33))))) - y) - v * -0x1.5555555555549p-3);
+        u = 1.0 - 0.5 * z;
+        c = u + (((1.0 - u) - 0.5 * z) + (z * z * (0x1.555555555554cp-5 + z * (-0x1.6c16c16c15177p-10
+            + z * (0x1.a01a019cb1590p-16 + z * (-0x1.27e4f809c52adp-22 + z * (0x1.1ee9ebdb4b1c4p-29
+            + z * -0x1.8fae9be8838d4p-37))))) - r * y));
+        memcpy(&quadrant, &shifted, sizeof quadrant); /* its low bits are k's */
+        memcpy(&s_bits, &s, sizeof s_bits);
+        memcpy(&c_bits, &c, sizeof c_bits);
+        swap = (s_bits ^ c_bits) & ((uint64_t)0 - (quadrant & 1u));
+        s_bits ^= swap ^ ((quadrant & 2u) << 62);
+        c_bits ^= swap ^ (((quadrant + 1u) & 2u) << 62);
+        memcpy(&sine[i], &s_bits, sizeof s_bits);
+        memcpy(&cosine[i], &c_bits, sizeof c_bits);
+        outside += fabs(x) <= 100000.0 ? 0.0 : 1.0;
+    }
+    if (outside != 0.0) {
+        for (i = 0; i < count; ++i) {
+            if (!(fabs(angle[i]) <= 100000.0)) {
+                sine[i] = sin(angle[i]);
+                cosine[i] = cos(angle[i]);
+            }
+        }
+    }
+}
 
 /* qdd = M(q)^-1 (tau - V(q, qd) - G(q)): forward dynamics (M = L^T D L).
  * Operations: 233 add, 5 cos, 13 div, 279 mul, 1 neg, 5 sin */
@@ -17,19 +64,27 @@ void ur5_forward_dynamics(const double *q, const double *qd, const double *tau, 
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59;
     double w60, w61, w62, w63, w64, w65, w66;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[1];
+    angle[1] = q[2];
+    angle[2] = q[3];
+    angle[3] = q[4];
+    angle[4] = q[5];
+    angle[5] = 0.0;
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    ur5_sincos(8, angle, sine, cosine);
     w0 = tau[0];
-    w1 = q[1];
-    w2 = sin(w1);
-    w3 = q[2];
-    w4 = cos(w3);
+    w2 = sine[0];
+    w4 = cosine[1];
     w5 = -0.5915569516747501;
-    w3 = sin(w3);
+    w3 = sine[1];
     w6 = qd[0];
     w7 = w2 * w6;
     w8 = qd[1];
     w9 = w7 * w8;
     w10 = w3 * w9;
-    w1 = cos(w1);
+    w1 = cosine[0];
     w6 = w1 * w6;
     w11 = w6 * w8;
     w12 = w4 * w11;
@@ -52,11 +107,10 @@ void ur5_forward_dynamics(const double *q, const double *qd, const double *tau, 
     w17 = w17 - w20;
     w20 = w12 * w17;
     w14 = w14 + w20;
-    w20 = q[3];
-    w21 = cos(w20);
+    w21 = cosine[2];
     w22 = 0.004608836229749974;
     w23 = w21 * w10;
-    w20 = sin(w20);
+    w20 = sine[2];
     w24 = w4 * w9;
     w25 = w3 * w11;
     w24 = w24 + w25;
@@ -92,12 +146,11 @@ void ur5_forward_dynamics(const double *q, const double *qd, const double *tau, 
     w32 = w32 + w36;
     w32 = w30 * w32;
     w26 = w26 - w32;
-    w32 = q[4];
-    w36 = cos(w32);
+    w36 = cosine[3];
     w38 = 0.033822000000000005;
     w40 = w36 * w23;
     w41 = w36 * w28;
-    w32 = sin(w32);
+    w32 = sine[3];
     w42 = w20 * w12;
     w43 = w21 * w19;
     w42 = w42 - w43;
@@ -112,11 +165,10 @@ void ur5_forward_dynamics(const double *q, const double *qd, const double *tau, 
     w47 = w45 * w46;
     w48 = w41 * w47;
     w44 = w44 - w48;
-    w48 = q[5];
-    w49 = cos(w48);
+    w49 = cosine[4];
     w50 = -0.016685526854599998;
     w40 = w49 * w40;
-    w48 = sin(w48);
+    w48 = sine[4];
     w51 = w21 * w24;
     w52 = w20 * w10;
     w51 = w51 - w52;
@@ -615,11 +667,20 @@ void ur5_mass_matrix_inverse(const double *q, double *Minv)
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[1];
+    angle[1] = q[2];
+    angle[2] = q[3];
+    angle[3] = q[4];
+    angle[4] = q[5];
+    angle[5] = 0.0;
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    ur5_sincos(8, angle, sine, cosine);
     w0 = 2.7644263025275;
     w1 = 0.253242;
     w2 = -0.016685526854599998;
-    w3 = q[5];
-    w4 = sin(w3);
+    w4 = sine[4];
     w5 = w4 * w4;
     w5 = w2 * w5;
     w1 = w1 + w5;
@@ -629,23 +690,21 @@ void ur5_mass_matrix_inverse(const double *q, double *Minv)
     w7 = w7 + w5;
     w5 = 0.0171364731454;
     w8 = w7 - w5;
-    w9 = q[4];
-    w10 = sin(w9);
+    w10 = sine[3];
     w11 = w10 * w10;
     w11 = w8 * w11;
     w7 = w7 - w11;
     w6 = w6 + w7;
     w7 = w6 - w1;
-    w12 = q[3];
-    w13 = sin(w12);
+    w13 = sine[2];
     w14 = w13 * w13;
     w15 = w7 * w14;
-    w9 = cos(w9);
-    w3 = cos(w3);
+    w9 = cosine[3];
+    w3 = cosine[4];
     w3 = w3 * w4;
     w2 = w2 * w3;
     w3 = w9 * w2;
-    w12 = cos(w12);
+    w12 = cosine[2];
     w4 = w12 * w13;
     w16 = w4 + w4;
     w16 = w3 * w16;
@@ -660,8 +719,7 @@ void ur5_mass_matrix_inverse(const double *q, double *Minv)
     w6 = w6 - w15;
     w19 = w19 + w6;
     w6 = w19 - w16;
-    w15 = q[2];
-    w20 = sin(w15);
+    w20 = sine[1];
     w21 = w20 * w20;
     w22 = w6 * w21;
     w7 = w7 * w4;
@@ -672,7 +730,7 @@ void ur5_mass_matrix_inverse(const double *q, double *Minv)
     w7 = w7 + w14;
     w17 = w17 * w12;
     w7 = w7 - w17;
-    w15 = cos(w15);
+    w15 = cosine[1];
     w17 = w15 * w20;
     w14 = w17 + w17;
     w14 = w7 * w14;
@@ -693,8 +751,7 @@ void ur5_mass_matrix_inverse(const double *q, double *Minv)
     w19 = w19 - w22;
     w26 = w26 + w19;
     w26 = w26 - w16;
-    w19 = q[1];
-    w22 = sin(w19);
+    w22 = sine[0];
     w27 = w22 * w22;
     w26 = w26 * w27;
     w6 = w6 * w17;
@@ -708,7 +765,7 @@ void ur5_mass_matrix_inverse(const double *q, double *Minv)
     w23 = w23 + w24;
     w23 = w7 * w23;
     w6 = w6 - w23;
-    w19 = cos(w19);
+    w19 = cosine[0];
     w23 = w19 * w22;
     w23 = w23 + w23;
     w6 = w6 * w23;

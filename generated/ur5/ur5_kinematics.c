@@ -6,6 +6,53 @@
 #include "ur5_dynamics.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* sine[i] = sin(angle[i]) and cosine[i] = cos(angle[i]) for i < count (a multiple of 4): the
+ * joints' sines and cosines, once per call, in one branch-free loop that compilers vectorise;
+ * every lane runs the same IEEE operations, so the bits do not depend on the CPU. x = k pi/2 + r
+ * (pi/2 in three parts, Cody-Waite), fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4],
+ * placed by k mod 4; |x| > 100000.0, infinities and NaN: the C library (gen/emit/trig.py). */
+static inline void ur5_sincos(int count, const double *angle, double *sine, double *cosine)
+{
+    int i;
+    double outside = 0.0;
+    for (i = 0; i < count; ++i) {
+        double x = angle[i], shifted = x * 0x1.45f306dc9c883p-1 + 0x1.8p52, k = shifted - 0x1.8p52;
+        double a = x - k * 0x1.921fb54400000p+0, t = k * 0x1.0b4611a600000p-34, r = a - t, y, z, v, s, c, u;
+        uint64_t quadrant, swap, s_bits, c_bits;
+        t = k * 0x1.3198a2e037073p-69 - ((a - r) - t);
+        a = r - t;
+        y = (r - a) - t; /* r + y = x - k pi/2 */
+        r = a;
+        z = r * r;
+        v = z * r;
+        s = r - ((z * (0.5 * y - v * (0x1.111111110f8a6p-7 + z * (-0x1.a01a019c161d5p-13 + z * (0x1.71de357b1fe7dp-19
+            + z * (-0x1.ae5e68a2b9cebp-26 + z * 0x1.5d93a5acfd57cp-33))))) - y) - v * -0x1.5555555555549p-3);
+        u = 1.0 - 0.5 * z;
+        c = u + (((1.0 - u) - 0.5 * z) + (z * z * (0x1.555555555554cp-5 + z * (-0x1.6c16c16c15177p-10
+            + z * (0x1.a01a019cb1590p-16 + z * (-0x1.27e4f809c52adp-22 + z * (0x1.1ee9ebdb4b1c4p-29
+            + z * -0x1.8fae9be8838d4p-37))))) - r * y));
+        memcpy(&quadrant, &shifted, sizeof quadrant); /* its low bits are k's */
+        memcpy(&s_bits, &s, sizeof s_bits);
+        memcpy(&c_bits, &c, sizeof c_bits);
+        swap = (s_bits ^ c_bits) & ((uint64_t)0 - (quadrant & 1u));
+        s_bits ^= swap ^ ((quadrant & 2u) << 62);
+        c_bits ^= swap ^ (((quadrant + 1u) & 2u) << 62);
+        memcpy(&sine[i], &s_bits, sizeof s_bits);
+        memcpy(&cosine[i], &c_bits, sizeof c_bits);
+        outside += fabs(x) <= 100000.0 ? 0.0 : 1.0;
+    }
+    if (outside != 0.0) {
+        for (i = 0; i < count; ++i) {
+            if (!(fabs(angle[i]) <= 100000.0)) {
+                sine[i] = sin(angle[i]);
+                cosine[i] = cos(angle[i]);
+            }
+        }
+    }
+}
 
 /* T_links: the 4x4 pose of every link frame 1..N in the base frame, stacked (T_links[4 N][4]).
  * Operations: 34 add, 6 cos, 67 mul, 13 neg, 6 sin */
@@ -14,29 +61,32 @@ void ur5_link_poses(const double *q, double *T_links)
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30;
-    w0 = q[0];
-    w1 = cos(w0);
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[0];
+    angle[1] = q[1];
+    angle[2] = q[2];
+    angle[3] = q[3];
+    angle[4] = q[4];
+    angle[5] = q[5];
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    ur5_sincos(8, angle, sine, cosine);
+    w1 = cosine[0];
     T_links[0] = w1;
-    w0 = sin(w0);
+    w0 = sine[0];
     T_links[4] = w0;
-    w2 = 0.0;
-    T_links[8] = w2;
-    T_links[12] = w2;
-    w3 = q[1];
-    w4 = cos(w3);
+    w4 = cosine[1];
     w5 = w1 * w4;
     T_links[16] = w5;
     w6 = w0 * w4;
     T_links[20] = w6;
-    w3 = sin(w3);
+    w3 = sine[1];
     w7 = -w3;
     T_links[24] = w7;
-    T_links[28] = w2;
-    w7 = q[2];
-    w8 = cos(w7);
+    w8 = cosine[2];
     w9 = w5 * w8;
     w10 = w1 * w3;
-    w7 = sin(w7);
+    w7 = sine[2];
     w11 = w10 * w7;
     w9 = w9 - w11;
     T_links[32] = w9;
@@ -50,14 +100,12 @@ void ur5_link_poses(const double *q, double *T_links)
     w13 = w13 + w14;
     w14 = -w13;
     T_links[40] = w14;
-    T_links[44] = w2;
-    w14 = q[3];
-    w15 = cos(w14);
+    w15 = cosine[3];
     w16 = w9 * w15;
     w17 = w5 * w7;
     w18 = w10 * w8;
     w17 = w17 + w18;
-    w14 = sin(w14);
+    w14 = sine[3];
     w18 = w17 * w14;
     w16 = w16 - w18;
     T_links[48] = w16;
@@ -75,11 +123,9 @@ void ur5_link_poses(const double *q, double *T_links)
     w22 = w13 * w15;
     w21 = w21 - w22;
     T_links[56] = w21;
-    T_links[60] = w2;
-    w22 = q[4];
-    w23 = cos(w22);
+    w23 = cosine[4];
     w24 = w16 * w23;
-    w22 = sin(w22);
+    w22 = sine[4];
     w25 = w0 * w22;
     w24 = w24 + w25;
     T_links[64] = w24;
@@ -89,14 +135,12 @@ void ur5_link_poses(const double *q, double *T_links)
     T_links[68] = w25;
     w26 = w21 * w23;
     T_links[72] = w26;
-    T_links[76] = w2;
-    w27 = q[5];
-    w28 = cos(w27);
+    w28 = cosine[5];
     w29 = w24 * w28;
     w9 = w9 * w14;
     w30 = w17 * w15;
     w9 = w9 + w30;
-    w27 = sin(w27);
+    w27 = sine[5];
     w30 = w9 * w27;
     w29 = w29 - w30;
     T_links[80] = w29;
@@ -114,36 +158,27 @@ void ur5_link_poses(const double *q, double *T_links)
     w15 = w13 * w27;
     w29 = w29 + w15;
     T_links[88] = w29;
-    T_links[92] = w2;
-    T_links[1] = w2;
-    T_links[5] = w2;
     w29 = -1.0;
     T_links[9] = w29;
-    T_links[13] = w2;
     w29 = -w10;
     T_links[17] = w29;
     w29 = -w12;
     T_links[21] = w29;
     w29 = -w4;
     T_links[25] = w29;
-    T_links[29] = w2;
     w17 = -w17;
     T_links[33] = w17;
     w19 = -w19;
     T_links[37] = w19;
     T_links[41] = w20;
-    T_links[45] = w2;
     T_links[49] = w0;
     w20 = -w1;
     T_links[53] = w20;
-    T_links[57] = w2;
-    T_links[61] = w2;
     w20 = -w9;
     T_links[65] = w20;
     w19 = -w11;
     T_links[69] = w19;
     T_links[73] = w13;
-    T_links[77] = w2;
     w24 = w24 * w27;
     w17 = w9 * w28;
     w24 = w24 + w17;
@@ -158,24 +193,16 @@ void ur5_link_poses(const double *q, double *T_links)
     w26 = w26 * w27;
     w28 = w28 - w26;
     T_links[89] = w28;
-    T_links[93] = w2;
     w28 = -w0;
     T_links[2] = w28;
     T_links[6] = w1;
-    T_links[10] = w2;
-    T_links[14] = w2;
     T_links[18] = w28;
     T_links[22] = w1;
-    T_links[26] = w2;
-    T_links[30] = w2;
     T_links[34] = w28;
     T_links[38] = w1;
-    T_links[42] = w2;
-    T_links[46] = w2;
     T_links[50] = w20;
     T_links[54] = w19;
     T_links[58] = w13;
-    T_links[62] = w2;
     w16 = w16 * w22;
     w19 = w0 * w23;
     w16 = w16 - w19;
@@ -186,13 +213,9 @@ void ur5_link_poses(const double *q, double *T_links)
     T_links[70] = w18;
     w21 = w21 * w22;
     T_links[74] = w21;
-    T_links[78] = w2;
     T_links[82] = w16;
     T_links[86] = w18;
     T_links[90] = w21;
-    T_links[94] = w2;
-    T_links[3] = w2;
-    T_links[7] = w2;
     w2 = 0.089159;
     T_links[11] = w2;
     w21 = 1.0;
@@ -250,6 +273,33 @@ void ur5_link_poses(const double *q, double *T_links)
     T_links[87] = w3;
     T_links[91] = w6;
     T_links[95] = w21;
+    T_links[1] = 0.0;
+    T_links[3] = 0.0;
+    T_links[5] = 0.0;
+    T_links[7] = 0.0;
+    T_links[8] = 0.0;
+    T_links[10] = 0.0;
+    T_links[12] = 0.0;
+    T_links[13] = 0.0;
+    T_links[14] = 0.0;
+    T_links[26] = 0.0;
+    T_links[28] = 0.0;
+    T_links[29] = 0.0;
+    T_links[30] = 0.0;
+    T_links[42] = 0.0;
+    T_links[44] = 0.0;
+    T_links[45] = 0.0;
+    T_links[46] = 0.0;
+    T_links[57] = 0.0;
+    T_links[60] = 0.0;
+    T_links[61] = 0.0;
+    T_links[62] = 0.0;
+    T_links[76] = 0.0;
+    T_links[77] = 0.0;
+    T_links[78] = 0.0;
+    T_links[92] = 0.0;
+    T_links[93] = 0.0;
+    T_links[94] = 0.0;
 }
 
 /* T: the 4x4 pose of the tool frame in the base frame.
@@ -259,42 +309,46 @@ void ur5_tool_pose(const double *q, double *T)
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26;
-    w0 = q[0];
-    w1 = cos(w0);
-    w2 = q[1];
-    w3 = cos(w2);
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[0];
+    angle[1] = q[1];
+    angle[2] = q[2];
+    angle[3] = q[3];
+    angle[4] = q[4];
+    angle[5] = q[5];
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    ur5_sincos(8, angle, sine, cosine);
+    w1 = cosine[0];
+    w3 = cosine[1];
     w4 = w1 * w3;
-    w5 = q[2];
-    w6 = cos(w5);
+    w6 = cosine[2];
     w7 = w4 * w6;
-    w2 = sin(w2);
+    w2 = sine[1];
     w8 = w1 * w2;
-    w5 = sin(w5);
+    w5 = sine[2];
     w9 = w8 * w5;
     w7 = w7 - w9;
-    w9 = q[3];
-    w10 = cos(w9);
+    w10 = cosine[3];
     w11 = w7 * w10;
     w12 = w4 * w5;
     w13 = w8 * w6;
     w12 = w12 + w13;
-    w9 = sin(w9);
+    w9 = sine[3];
     w13 = w12 * w9;
     w11 = w11 - w13;
-    w13 = q[4];
-    w14 = cos(w13);
+    w14 = cosine[4];
     w15 = w11 * w14;
-    w0 = sin(w0);
-    w13 = sin(w13);
+    w0 = sine[0];
+    w13 = sine[4];
     w16 = w0 * w13;
     w15 = w15 + w16;
-    w16 = q[5];
-    w17 = cos(w16);
+    w17 = cosine[5];
     w18 = w15 * w17;
     w7 = w7 * w9;
     w12 = w12 * w10;
     w7 = w7 + w12;
-    w16 = sin(w16);
+    w16 = sine[5];
     w12 = w7 * w16;
     w18 = w18 - w12;
     T[0] = w18;
@@ -336,8 +390,6 @@ void ur5_tool_pose(const double *q, double *T)
     w23 = w24 * w16;
     w26 = w26 + w23;
     T[8] = w26;
-    w26 = 0.0;
-    T[12] = w26;
     w15 = w15 * w16;
     w23 = w7 * w17;
     w15 = w15 + w23;
@@ -352,7 +404,6 @@ void ur5_tool_pose(const double *q, double *T)
     w25 = w25 * w16;
     w17 = w17 - w25;
     T[9] = w17;
-    T[13] = w26;
     w11 = w11 * w13;
     w17 = w0 * w14;
     w11 = w11 - w17;
@@ -363,7 +414,6 @@ void ur5_tool_pose(const double *q, double *T)
     T[6] = w20;
     w21 = w21 * w13;
     T[10] = w21;
-    T[14] = w26;
     w26 = 0.39225;
     w6 = w26 * w6;
     w4 = w4 * w6;
@@ -403,6 +453,9 @@ void ur5_tool_pose(const double *q, double *T)
     T[11] = w13;
     w13 = 1.0;
     T[15] = w13;
+    T[12] = 0.0;
+    T[13] = 0.0;
+    T[14] = 0.0;
 }
 
 /* T and the tool's 6 x N geometric Jacobian J (rows v, w; base-frame axes).
@@ -412,42 +465,46 @@ void ur5_tool_jacobian(const double *q, double *T, double *J)
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26;
-    w0 = q[0];
-    w1 = cos(w0);
-    w2 = q[1];
-    w3 = cos(w2);
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[0];
+    angle[1] = q[1];
+    angle[2] = q[2];
+    angle[3] = q[3];
+    angle[4] = q[4];
+    angle[5] = q[5];
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    ur5_sincos(8, angle, sine, cosine);
+    w1 = cosine[0];
+    w3 = cosine[1];
     w4 = w1 * w3;
-    w5 = q[2];
-    w6 = cos(w5);
+    w6 = cosine[2];
     w7 = w4 * w6;
-    w2 = sin(w2);
+    w2 = sine[1];
     w8 = w1 * w2;
-    w5 = sin(w5);
+    w5 = sine[2];
     w9 = w8 * w5;
     w7 = w7 - w9;
-    w9 = q[3];
-    w10 = cos(w9);
+    w10 = cosine[3];
     w11 = w7 * w10;
     w12 = w4 * w5;
     w13 = w8 * w6;
     w12 = w12 + w13;
-    w9 = sin(w9);
+    w9 = sine[3];
     w13 = w12 * w9;
     w11 = w11 - w13;
-    w13 = q[4];
-    w14 = cos(w13);
+    w14 = cosine[4];
     w15 = w11 * w14;
-    w0 = sin(w0);
-    w13 = sin(w13);
+    w0 = sine[0];
+    w13 = sine[4];
     w16 = w0 * w13;
     w15 = w15 + w16;
-    w16 = q[5];
-    w17 = cos(w16);
+    w17 = cosine[5];
     w18 = w15 * w17;
     w7 = w7 * w9;
     w12 = w12 * w10;
     w7 = w7 + w12;
-    w16 = sin(w16);
+    w16 = sine[5];
     w12 = w7 * w16;
     w18 = w18 - w12;
     T[0] = w18;
@@ -489,8 +546,6 @@ void ur5_tool_jacobian(const double *q, double *T, double *J)
     w23 = w24 * w16;
     w26 = w26 + w23;
     T[8] = w26;
-    w26 = 0.0;
-    T[12] = w26;
     w15 = w15 * w16;
     w23 = w7 * w17;
     w15 = w15 + w23;
@@ -505,7 +560,6 @@ void ur5_tool_jacobian(const double *q, double *T, double *J)
     w25 = w25 * w16;
     w17 = w17 - w25;
     T[9] = w17;
-    T[13] = w26;
     w11 = w11 * w13;
     w17 = w0 * w14;
     w11 = w11 - w17;
@@ -516,7 +570,6 @@ void ur5_tool_jacobian(const double *q, double *T, double *J)
     T[6] = w20;
     w21 = w21 * w13;
     T[10] = w21;
-    T[14] = w26;
     w13 = 0.39225;
     w6 = w13 * w6;
     w4 = w4 * w6;
@@ -559,9 +612,6 @@ void ur5_tool_jacobian(const double *q, double *T, double *J)
     w13 = -w19;
     J[0] = w13;
     J[6] = w22;
-    J[12] = w26;
-    J[18] = w26;
-    J[24] = w26;
     J[30] = w3;
     w15 = w2 - w15;
     w3 = w1 * w15;
@@ -576,7 +626,6 @@ void ur5_tool_jacobian(const double *q, double *T, double *J)
     w15 = -w0;
     J[19] = w15;
     J[25] = w1;
-    J[31] = w26;
     w2 = w2 - w8;
     w8 = w1 * w2;
     J[2] = w8;
@@ -591,7 +640,6 @@ void ur5_tool_jacobian(const double *q, double *T, double *J)
     J[14] = w5;
     J[20] = w15;
     J[26] = w1;
-    J[32] = w26;
     w5 = w1 * w16;
     J[3] = w5;
     w5 = w0 * w16;
@@ -605,7 +653,6 @@ void ur5_tool_jacobian(const double *q, double *T, double *J)
     J[15] = w0;
     J[21] = w15;
     J[27] = w1;
-    J[33] = w26;
     w1 = w12 * w16;
     w19 = w19 - w17;
     w17 = w24 * w19;
@@ -626,12 +673,21 @@ void ur5_tool_jacobian(const double *q, double *T, double *J)
     w12 = -w12;
     J[28] = w12;
     J[34] = w24;
-    J[5] = w26;
-    J[11] = w26;
-    J[17] = w26;
     J[23] = w11;
     J[29] = w20;
     J[35] = w21;
+    T[12] = 0.0;
+    T[13] = 0.0;
+    T[14] = 0.0;
+    J[5] = 0.0;
+    J[11] = 0.0;
+    J[12] = 0.0;
+    J[17] = 0.0;
+    J[18] = 0.0;
+    J[24] = 0.0;
+    J[31] = 0.0;
+    J[32] = 0.0;
+    J[33] = 0.0;
 }
 
 /* T and the tool's 6 x N geometric Jacobian J (rows v, w; tool-frame axes).
@@ -641,42 +697,46 @@ void ur5_tool_jacobian_local(const double *q, double *T, double *J)
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
     double w24, w25, w26, w27, w28, w29, w30;
-    w0 = q[0];
-    w1 = cos(w0);
-    w2 = q[1];
-    w3 = cos(w2);
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[0];
+    angle[1] = q[1];
+    angle[2] = q[2];
+    angle[3] = q[3];
+    angle[4] = q[4];
+    angle[5] = q[5];
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    ur5_sincos(8, angle, sine, cosine);
+    w1 = cosine[0];
+    w3 = cosine[1];
     w4 = w1 * w3;
-    w5 = q[2];
-    w6 = cos(w5);
+    w6 = cosine[2];
     w7 = w4 * w6;
-    w2 = sin(w2);
+    w2 = sine[1];
     w8 = w1 * w2;
-    w5 = sin(w5);
+    w5 = sine[2];
     w9 = w8 * w5;
     w7 = w7 - w9;
-    w9 = q[3];
-    w10 = cos(w9);
+    w10 = cosine[3];
     w11 = w7 * w10;
     w12 = w4 * w5;
     w13 = w8 * w6;
     w12 = w12 + w13;
-    w9 = sin(w9);
+    w9 = sine[3];
     w13 = w12 * w9;
     w11 = w11 - w13;
-    w13 = q[4];
-    w14 = cos(w13);
+    w14 = cosine[4];
     w15 = w11 * w14;
-    w0 = sin(w0);
-    w13 = sin(w13);
+    w0 = sine[0];
+    w13 = sine[4];
     w16 = w0 * w13;
     w15 = w15 + w16;
-    w16 = q[5];
-    w17 = cos(w16);
+    w17 = cosine[5];
     w18 = w15 * w17;
     w7 = w7 * w9;
     w12 = w12 * w10;
     w7 = w7 + w12;
-    w16 = sin(w16);
+    w16 = sine[5];
     w12 = w7 * w16;
     w18 = w18 - w12;
     T[0] = w18;
@@ -718,8 +778,6 @@ void ur5_tool_jacobian_local(const double *q, double *T, double *J)
     w22 = w26 * w16;
     w28 = w28 + w22;
     T[8] = w28;
-    w22 = 0.0;
-    T[12] = w22;
     w15 = w15 * w16;
     w10 = w7 * w17;
     w15 = w15 + w10;
@@ -734,7 +792,6 @@ void ur5_tool_jacobian_local(const double *q, double *T, double *J)
     w27 = w27 * w16;
     w17 = w17 - w27;
     T[9] = w17;
-    T[13] = w22;
     w11 = w11 * w13;
     w27 = w0 * w14;
     w11 = w11 - w27;
@@ -745,7 +802,6 @@ void ur5_tool_jacobian_local(const double *q, double *T, double *J)
     T[6] = w21;
     w25 = w25 * w13;
     T[10] = w25;
-    T[14] = w22;
     w13 = 0.39225;
     w6 = w13 * w6;
     w4 = w4 * w6;
@@ -943,9 +999,6 @@ void ur5_tool_jacobian_local(const double *q, double *T, double *J)
     w7 = w7 + w19;
     w26 = w26 - w7;
     J[34] = w26;
-    J[5] = w22;
-    J[11] = w22;
-    J[17] = w22;
     w18 = w18 * w11;
     w24 = w24 * w21;
     w18 = w18 + w24;
@@ -964,6 +1017,12 @@ void ur5_tool_jacobian_local(const double *q, double *T, double *J)
     w25 = w25 * w25;
     w11 = w11 + w25;
     J[35] = w11;
+    T[12] = 0.0;
+    T[13] = 0.0;
+    T[14] = 0.0;
+    J[5] = 0.0;
+    J[11] = 0.0;
+    J[17] = 0.0;
 }
 
 /* Jdot_qd = (d/dt J) qd: the tool's acceleration (v', w'; base-frame axes) at qdd = 0.
@@ -975,20 +1034,26 @@ void ur5_tool_jacobian_dot_qd(const double *q, const double *qd, double *Jdot_qd
     double w24, w25, w26, w27, w28, w29, w30, w31, w32, w33, w34, w35;
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[0];
+    angle[1] = q[1];
+    angle[2] = q[2];
+    angle[3] = q[3];
+    angle[4] = q[4];
+    angle[5] = 0.0;
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    ur5_sincos(8, angle, sine, cosine);
     w0 = qd[1];
-    w1 = q[0];
-    w2 = cos(w1);
+    w2 = cosine[0];
     w3 = 0.09465;
-    w4 = q[3];
-    w5 = sin(w4);
-    w6 = q[2];
-    w7 = cos(w6);
-    w8 = q[1];
-    w9 = cos(w8);
+    w5 = sine[3];
+    w7 = cosine[2];
+    w9 = cosine[1];
     w10 = w9 * w0;
     w11 = w7 * w10;
-    w8 = sin(w8);
-    w6 = sin(w6);
+    w8 = sine[1];
+    w6 = sine[2];
     w12 = qd[2];
     w13 = w6 * w12;
     w14 = w8 * w13;
@@ -1003,7 +1068,7 @@ void ur5_tool_jacobian_dot_qd(const double *q, const double *qd, double *Jdot_qd
     w17 = w8 * w7;
     w18 = w9 * w6;
     w17 = w17 + w18;
-    w4 = cos(w4);
+    w4 = cosine[3];
     w18 = qd[3];
     w19 = w4 * w18;
     w20 = w17 * w19;
@@ -1054,7 +1119,7 @@ void ur5_tool_jacobian_dot_qd(const double *q, const double *qd, double *Jdot_qd
     w36 = w35 - w36;
     w36 = w33 + w36;
     w34 = w36 - w34;
-    w1 = sin(w1);
+    w1 = sine[0];
     w37 = qd[0];
     w38 = w1 * w37;
     w39 = w34 * w38;
@@ -1290,11 +1355,10 @@ void ur5_tool_jacobian_dot_qd(const double *q, const double *qd, double *Jdot_qd
     w55 = w30 * w4;
     w56 = w6 * w5;
     w55 = w55 - w56;
-    w56 = q[4];
-    w16 = cos(w56);
+    w16 = cosine[4];
     w3 = w16 * w53;
     w55 = w55 * w3;
-    w56 = sin(w56);
+    w56 = sine[4];
     w35 = w4 * w35;
     w30 = w30 * w23;
     w35 = w35 + w30;

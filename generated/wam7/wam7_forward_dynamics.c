@@ -6,21 +6,57 @@
 #include "wam7_dynamics.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
 
-/* A function of more than 1000 statements is emitted as parts of at most that
- * many, called in order; a value one part computes and a later one reads passes through the
- * caller's work array (on its stack). Compilers optimise such parts in time linear in the code's
- * size; inlined back into one function, they would not. */
-#if defined(__GNUC__)
-#define WAM7_NOINLINE __attribute__((noinline))
-#elif defined(_MSC_VER)
-#define WAM7_NOINLINE __declspec(noinline)
-#else
-#define WAM7_NOINLINE
-#endif
+/* sine[i] = sin(angle[i]) and cosine[i] = cos(angle[i]) for i < count (a multiple of 4): the
+ * joints' sines and cosines, once per call, in one branch-free loop that compilers vectorise;
+ * every lane runs the same IEEE operations, so the bits do not depend on the CPU. x = k pi/2 + r
+ * (pi/2 in three parts, Cody-Waite), fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4],
+ * placed by k mod 4; |x| > 100000.0, infinities and NaN: the C library (gen/emit/trig.py). */
+static inline void wam7_sincos(int count, const double *angle, double *sine, double *cosine)
+{
+    int i;
+    double outside = 0.0;
+    for (i = 0; i < count; ++i) {
+        double x = angle[i], shifted = x * 0x1.45f306dc9c883p-1 + 0x1.8p52, k = shifted - 0x1.8p52;
+        double a = x - k * 0x1.921fb54400000p+0, t = k * 0x1.0b4611a600000p-34, r = a - t, y, z, v, s, c, u;
+        uint64_t quadrant, swap, s_bits, c_bits;
+        t = k * 0x1.3198a2e037073p-69 - ((a - r) - t);
+        a = r - t;
+        y = (r - a) - t; /* r + y = x - k pi/2 */
+        r = a;
+        z = r * r;
+        v = z * r;
+        s = r - ((z * (0.5 * y - v * (0x1.111111110f8a6p-7 + z * (-0x1.a01a019c161d5p-13 + z * (0x1.71de357b1fe7dp-19
+            + z * (-0x1.ae5e68a2b9cebp-26 + z * 0x1.5d93a5acfd57cp-33))))) - y) - v * -0x1.5555555555549p-3);
+        u = 1.0 - 0.5 * z;
+        c = u + (((1.0 - u) - 0.5 * z) + (z * z * (0x1.555555555554cp-5 + z * (-0x1.6c16c16c15177p-10
+            + z * (0x1.a01a019cb1590p-16 + z * (-0x1.27e4f809c52adp-22 + z * (0x1.1ee9ebdb4b1c4p-29
+            + z * -0x1.8fae9be8838d4p-37))))) - r * y));
+        memcpy(&quadrant, &shifted, sizeof quadrant); /* its low bits are k's */
+        memcpy(&s_bits, &s, sizeof s_bits);
+        memcpy(&c_bits, &c, sizeof c_bits);
+        swap = (s_bits ^ c_bits) & ((uint64_t)0 - (quadrant & 1u));
+        s_bits ^= swap ^ ((quadrant & 2u) << 62);
+        c_bits ^= swap ^ (((quadrant + 1u) & 2u) << 62);
+        memcpy(&sine[i], &s_bits, sizeof s_bits);
+        memcpy(&cosine[i], &c_bits, sizeof c_bits);
+        outside += fabs(x) <= 100000.0 ? 0.0 : 1.0;
+    }
+    if (outside != 0.0) {
+        for (i = 0; i < count; ++i) {
+            if (!(fabs(angle[i]) <= 100000.0)) {
+                sine[i] = sin(angle[i]);
+                cosine[i] = cos(angle[i]);
+            }
+        }
+    }
+}
 
-/* wam7_forward_dynamics, part 1 of 2. */
-static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const double *qd, const double *tau, double *work)
+/* qdd = M(q)^-1 (tau - V(q, qd) - G(q)): forward dynamics (M = L^T D L).
+ * Operations: 565 add, 6 cos, 21 div, 662 mul, 6 sin */
+void wam7_forward_dynamics(const double *q, const double *qd, const double *tau, double *qdd)
 {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -34,25 +70,28 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     double w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119;
     double w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131;
     double w132, w133, w134, w135, w136, w137, w138;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[1];
+    angle[1] = q[2];
+    angle[2] = q[3];
+    angle[3] = q[4];
+    angle[4] = q[5];
+    angle[5] = q[6];
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    wam7_sincos(8, angle, sine, cosine);
     w0 = tau[0];
-    w1 = q[1];
-    w2 = sin(w1);
-    work[0] = w2;
+    w2 = sine[0];
     w3 = -0.00011700145389924093;
     w4 = qd[0];
     w5 = w2 * w4;
-    work[1] = w5;
     w6 = qd[1];
     w7 = w5 * w6;
-    work[2] = w7;
     w8 = w3 * w7;
     w9 = 1.1942695244088517;
-    w1 = cos(w1);
-    work[3] = w1;
+    w1 = cosine[0];
     w4 = w1 * w4;
-    work[4] = w4;
     w10 = w4 * w6;
-    work[5] = w10;
     w11 = w9 * w10;
     w8 = w8 - w11;
     w11 = 1.2022712784377878;
@@ -67,17 +106,13 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w16 = w15 * w6;
     w17 = w3 * w5;
     w16 = w16 - w17;
-    work[6] = w16;
     w17 = w6 * w16;
     w14 = w14 + w17;
     w8 = w8 - w14;
-    w14 = q[2];
-    w17 = cos(w14);
-    work[7] = w17;
+    w17 = cosine[1];
     w18 = 0.0016859767560381822;
     w19 = w17 * w6;
-    w14 = sin(w14);
-    work[8] = w14;
+    w14 = sine[1];
     w20 = w14 * w5;
     w19 = w19 + w20;
     w20 = qd[2];
@@ -123,13 +158,10 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w33 = w33 - w35;
     w35 = w30 * w33;
     w22 = w22 - w35;
-    w35 = q[3];
-    w36 = cos(w35);
-    work[9] = w36;
+    w36 = cosine[2];
     w37 = 0.1037894318253737;
     w38 = w36 * w21;
-    w35 = sin(w35);
-    work[10] = w35;
+    w35 = sine[2];
     w39 = w35 * w7;
     w38 = w38 + w39;
     w39 = w36 * w20;
@@ -185,13 +217,10 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w54 = w54 - w57;
     w58 = w49 * w54;
     w41 = w41 + w58;
-    w58 = q[4];
-    w59 = cos(w58);
-    work[11] = w59;
+    w59 = cosine[3];
     w60 = 0.0005647747433096836;
     w61 = w59 * w38;
-    w58 = sin(w58);
-    work[12] = w58;
+    w58 = sine[3];
     w62 = w58 * w24;
     w61 = w61 + w62;
     w62 = w59 * w40;
@@ -259,12 +288,10 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w77 = w77 - w82;
     w85 = w72 * w77;
     w64 = w64 - w85;
-    w85 = q[5];
-    w86 = cos(w85);
-    work[13] = w86;
+    w86 = cosine[4];
     w87 = 0.0006154887207937965;
     w88 = w86 * w61;
-    w85 = sin(w85);
+    w85 = sine[4];
     w89 = w85 * w43;
     w88 = w88 + w89;
     w89 = w86 * w63;
@@ -327,11 +354,10 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w104 = w104 - w80;
     w80 = w99 * w104;
     w91 = w91 + w80;
-    w80 = q[6];
-    w106 = cos(w80);
+    w106 = cosine[5];
     w107 = -3.2860968642829067e-07;
     w108 = w106 * w88;
-    w80 = sin(w80);
+    w80 = sine[5];
     w109 = w80 * w66;
     w108 = w108 + w109;
     w109 = w106 * w90;
@@ -602,7 +628,6 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w91 = w35 * w94;
     w125 = w125 - w91;
     w22 = w22 + w125;
-    work[14] = w22;
     w125 = w17 * w22;
     w91 = w23 * w21;
     w131 = w28 * w7;
@@ -654,7 +679,6 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w116 = w116 + w111;
     w64 = w64 - w116;
     w38 = w38 + w64;
-    work[15] = w38;
     w75 = w49 * w75;
     w105 = w40 * w105;
     w75 = w75 + w105;
@@ -669,7 +693,6 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w75 = w51 * w75;
     w75 = w38 + w75;
     w91 = w91 + w75;
-    work[16] = w91;
     w75 = w14 * w91;
     w125 = w125 - w75;
     w52 = w52 + w7;
@@ -680,7 +703,6 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w76 = w35 * w76;
     w124 = w124 - w76;
     w52 = w52 + w124;
-    work[17] = w52;
     w124 = w14 * w52;
     w53 = w20 * w53;
     w76 = w25 * w25;
@@ -692,7 +714,6 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w101 = w101 + w103;
     w101 = w101 + w136;
     w53 = w53 + w101;
-    work[18] = w53;
     w136 = w17 * w53;
     w124 = w124 + w136;
     w124 = w34 * w124;
@@ -704,7 +725,6 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w136 = w3 * w4;
     w124 = w124 + w136;
     w125 = w125 - w124;
-    work[19] = w125;
     w6 = w6 * w125;
     w12 = w5 * w12;
     w6 = w6 + w12;
@@ -729,7 +749,6 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w41 = w41 + w94;
     w101 = w101 - w41;
     w21 = w21 + w101;
-    work[20] = w21;
     w6 = w6 - w21;
     w6 = w1 * w6;
     w8 = w8 + w6;
@@ -763,7 +782,6 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w31 = w58 * w131;
     w24 = w59 * w41;
     w31 = w31 + w24;
-    work[21] = w31;
     w24 = w78 * w31;
     w19 = w19 + w24;
     w24 = w36 * w19;
@@ -774,7 +792,6 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w25 = w57 - w25;
     w12 = w35 * w25;
     w24 = w24 - w12;
-    work[22] = w24;
     w12 = w17 * w24;
     w32 = w58 * w32;
     w124 = w59 * w117;
@@ -787,19 +804,16 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w41 = w78 * w131;
     w124 = w124 - w41;
     w32 = w32 + w124;
-    work[23] = w32;
     w124 = w35 * w131;
     w41 = w36 * w101;
     w124 = w124 + w41;
     w124 = w51 * w124;
     w124 = w32 + w124;
-    work[24] = w124;
     w41 = w14 * w124;
     w12 = w12 - w41;
     w131 = w36 * w131;
     w101 = w35 * w101;
     w131 = w131 - w101;
-    work[25] = w131;
     w101 = w14 * w131;
     w41 = w17 * w31;
     w101 = w101 + w41;
@@ -811,19 +825,14 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w25 = w36 * w25;
     w19 = w19 + w25;
     w101 = w101 - w19;
-    work[26] = w101;
     w19 = w1 * w101;
     w12 = w12 - w19;
-    work[27] = w12;
     w19 = w8 * w12;
-    work[28] = w19;
     w25 = tau[6];
     w25 = w25 - w96;
-    work[29] = w25;
     w96 = w19 * w25;
     w0 = w0 + w96;
     w96 = w8 * w117;
-    work[30] = w96;
     w41 = w96 * w12;
     w136 = w106 * w80;
     w103 = w107 * w136;
@@ -842,14 +851,12 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w97 = w97 - w115;
     w115 = w85 * w97;
     w103 = w103 - w115;
-    work[31] = w103;
     w115 = w59 * w103;
     w83 = w107 * w83;
     w106 = 3.8178593224580816e-07;
     w106 = w106 * w136;
     w83 = w83 + w106;
     w98 = w98 + w83;
-    work[32] = w98;
     w106 = w58 * w98;
     w115 = w115 - w106;
     w106 = 0.0142137351703648;
@@ -858,10 +865,8 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w94 = w94 - w119;
     w132 = w132 + w94;
     w119 = w85 * w132;
-    work[33] = w119;
     w136 = w136 - w119;
     w80 = w58 * w136;
-    work[34] = w80;
     w112 = w78 * w80;
     w115 = w115 + w112;
     w112 = w36 * w115;
@@ -872,7 +877,6 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w97 = w95 - w97;
     w56 = w35 * w97;
     w112 = w112 - w56;
-    work[35] = w112;
     w56 = w17 * w112;
     w75 = w58 * w103;
     w67 = w59 * w98;
@@ -885,19 +889,16 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w79 = w78 * w136;
     w67 = w67 - w79;
     w75 = w75 + w67;
-    work[36] = w75;
     w67 = w35 * w136;
     w79 = w36 * w106;
     w67 = w67 + w79;
     w67 = w51 * w67;
     w67 = w75 + w67;
-    work[37] = w67;
     w79 = w14 * w67;
     w56 = w56 - w79;
     w136 = w36 * w136;
     w106 = w35 * w106;
     w136 = w136 - w106;
-    work[38] = w136;
     w106 = w14 * w136;
     w79 = w17 * w80;
     w106 = w106 + w79;
@@ -909,27 +910,20 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w97 = w36 * w97;
     w115 = w115 + w97;
     w106 = w106 - w115;
-    work[39] = w106;
     w115 = w1 * w106;
     w56 = w56 - w115;
     w41 = w41 - w56;
-    work[40] = w41;
     w117 = w96 * w117;
     w117 = w98 - w117;
-    work[41] = w117;
     w56 = w41 / w117;
-    work[42] = w56;
     w115 = tau[5];
     w115 = w115 - w88;
     w88 = w96 * w25;
     w115 = w115 - w88;
-    work[43] = w115;
     w88 = w56 * w115;
     w0 = w0 - w88;
-    work[44] = w0;
     w107 = w107 - w83;
     w87 = w87 + w107;
-    work[45] = w87;
     w107 = w87 - w118;
     w83 = w86 * w85;
     w88 = w107 * w83;
@@ -946,7 +940,6 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w70 = w70 - w95;
     w102 = w58 * w70;
     w88 = w88 - w102;
-    work[46] = w88;
     w85 = w99 * w85;
     w132 = w132 - w85;
     w127 = w127 + w132;
@@ -954,47 +947,35 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w72 = w72 + w128;
     w128 = w58 * w72;
     w132 = w132 - w128;
-    work[47] = w132;
     w128 = w78 * w132;
-    work[48] = w128;
     w85 = w88 + w128;
     w102 = w36 * w85;
     w107 = w107 * w6;
     w83 = w83 + w83;
     w92 = w92 * w83;
     w107 = w107 + w92;
-    work[49] = w107;
     w118 = w118 + w107;
     w71 = w71 + w118;
-    work[50] = w71;
     w118 = w74 * w132;
-    work[51] = w118;
     w92 = w71 + w118;
     w83 = w35 * w92;
     w102 = w102 + w83;
-    work[52] = w102;
     w83 = w17 * w102;
     w68 = w58 * w68;
     w70 = w59 * w70;
     w68 = w68 + w70;
-    work[53] = w68;
     w72 = w59 * w72;
-    work[54] = w72;
     w127 = w58 * w127;
-    work[55] = w127;
     w70 = w72 + w127;
     w6 = w78 * w70;
     w6 = w68 + w6;
-    work[56] = w6;
     w94 = w35 * w70;
     w94 = w51 * w94;
     w94 = w6 - w94;
-    work[57] = w94;
     w97 = w14 * w94;
     w83 = w83 - w97;
     w97 = w17 * w132;
     w70 = w36 * w70;
-    work[58] = w70;
     w79 = w14 * w70;
     w97 = w97 - w79;
     w97 = w34 * w97;
@@ -1005,165 +986,97 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part0(const double *q, const dou
     w92 = w36 * w92;
     w85 = w85 - w92;
     w97 = w97 - w85;
-    work[59] = w97;
     w85 = w1 * w97;
     w83 = w83 - w85;
     w85 = w8 * w57;
-    work[60] = w85;
     w92 = w85 * w12;
     w83 = w83 + w92;
     w92 = w96 * w57;
     w92 = w92 - w95;
     w95 = w92 / w117;
-    work[61] = w95;
     w79 = w95 * w41;
     w83 = w83 + w79;
-    work[62] = w83;
     w57 = w85 * w57;
     w57 = w71 - w57;
     w92 = w95 * w92;
     w57 = w57 - w92;
-    work[63] = w57;
     w92 = w83 / w57;
-    work[64] = w92;
     w79 = tau[4];
     w79 = w79 - w54;
     w54 = w85 * w25;
     w79 = w79 + w54;
     w54 = w95 * w115;
     w79 = w79 - w54;
-    work[65] = w79;
-}
-
-/* wam7_forward_dynamics, part 2 of 2. */
-static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double *qdd, double *work)
-{
-    double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
-    double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
-    double w24, w25, w26, w28, w29, w30, w31, w32, w34, w35, w36, w37;
-    double w38, w40, w41, w42, w45, w47, w48, w49, w51, w52, w53, w54;
-    double w55, w56, w57, w58, w59, w60, w65, w67, w68, w70, w71, w72;
-    double w74, w75, w76, w78, w79, w80, w83, w85, w86, w87, w88, w91;
-    double w92, w94, w95, w96, w97, w98, w99, w101, w102, w103, w105, w106;
-    double w107, w112, w115, w117, w118, w119, w124, w125, w127, w128, w131, w132;
-    double w136;
-    w92 = work[64];
-    w79 = work[65];
     w54 = w92 * w79;
-    w0 = work[44];
     w0 = w0 + w54;
-    w8 = 13498.507678601227;
-    w32 = work[23];
     w54 = w8 * w32;
-    w12 = work[27];
     w105 = w54 * w12;
-    w87 = work[45];
-    w107 = work[49];
     w87 = w87 - w107;
-    w60 = 0.0005647747433096836;
     w60 = w60 + w87;
-    w98 = work[32];
     w87 = w60 - w98;
-    w59 = work[11];
-    w58 = work[12];
     w59 = w59 * w58;
     w107 = w87 * w59;
-    w65 = 1.882212580363819e-09;
-    w103 = work[31];
     w65 = w65 + w103;
     w58 = w58 * w58;
     w103 = w58 + w58;
-    w76 = 1.0;
     w103 = w76 - w103;
     w103 = w65 * w103;
     w107 = w107 + w103;
-    w127 = work[55];
-    w72 = work[54];
     w127 = w127 + w72;
-    w74 = -0.045;
     w72 = w74 * w127;
     w107 = w107 - w72;
-    w45 = -3.944405569016184e-05;
     w45 = w45 + w107;
-    w36 = work[9];
     w107 = w36 * w45;
-    w78 = -0.3;
     w72 = w78 * w127;
-    w68 = work[53];
     w68 = w68 + w72;
-    w47 = -9.416994916116324e-05;
     w47 = w47 - w68;
-    w35 = work[10];
     w68 = w35 * w47;
     w107 = w107 - w68;
-    w17 = work[7];
     w68 = w17 * w107;
     w87 = w87 * w58;
     w59 = w59 + w59;
     w65 = w65 * w59;
     w87 = w87 + w65;
     w98 = w98 + w87;
-    w99 = -0.0142137351703648;
-    w86 = work[13];
     w99 = w99 * w86;
-    w119 = work[33];
     w119 = w119 + w99;
     w78 = w78 * w119;
-    w118 = work[51];
     w118 = w118 + w78;
     w118 = w118 + w118;
     w98 = w98 + w118;
-    w48 = 0.11680485944430685;
     w48 = w48 + w98;
-    w40 = -0.1235095973004352;
-    w132 = work[47];
     w40 = w40 + w132;
     w98 = w36 * w40;
-    w49 = -0.5010239145703125;
     w49 = w49 + w119;
     w118 = w35 * w49;
     w98 = w98 - w118;
-    w51 = 0.045;
     w118 = w51 * w98;
     w118 = w48 + w118;
-    w14 = work[8];
     w78 = w14 * w118;
     w68 = w68 - w78;
     w49 = w36 * w49;
     w40 = w35 * w40;
     w78 = w49 + w40;
     w99 = w14 * w78;
-    w34 = -0.55;
     w99 = w34 * w99;
     w68 = w68 - w99;
-    w2 = work[0];
     w68 = w2 * w68;
     w45 = w35 * w45;
     w47 = w36 * w47;
     w45 = w45 + w47;
-    w1 = work[3];
     w47 = w1 * w45;
     w68 = w68 + w47;
     w105 = w105 - w68;
-    w96 = work[30];
     w68 = w96 * w32;
-    w75 = work[36];
     w75 = w75 - w68;
-    w117 = work[41];
     w68 = w75 / w117;
-    w41 = work[40];
     w47 = w68 * w41;
     w105 = w105 - w47;
-    w85 = work[60];
     w47 = w85 * w32;
-    w6 = work[56];
     w6 = w6 + w47;
-    w95 = work[61];
     w47 = w95 * w75;
     w6 = w6 - w47;
-    w57 = work[63];
     w47 = w6 / w57;
-    w83 = work[62];
     w99 = w47 * w83;
     w105 = w105 + w99;
     w32 = w54 * w32;
@@ -1174,19 +1087,15 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w32 = w32 - w6;
     w6 = w105 / w32;
     w75 = tau[3];
-    w38 = work[15];
     w75 = w75 - w38;
-    w25 = work[29];
     w38 = w54 * w25;
     w75 = w75 - w38;
-    w115 = work[43];
     w38 = w68 * w115;
     w75 = w75 - w38;
     w38 = w47 * w79;
     w75 = w75 - w38;
     w38 = w6 * w75;
     w0 = w0 - w38;
-    w101 = work[26];
     w38 = w8 * w101;
     w99 = w38 * w12;
     w40 = w40 + w49;
@@ -1195,21 +1104,16 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w87 = -0.6;
     w87 = w87 * w119;
     w60 = w60 + w87;
-    w37 = 0.1037894318253737;
     w37 = w37 + w60;
     w60 = -0.09;
     w60 = w60 * w132;
-    w71 = work[50];
     w71 = w71 + w60;
     w60 = w37 - w71;
     w36 = w36 * w35;
     w87 = w60 * w36;
     w74 = w74 * w119;
-    w128 = work[48];
     w74 = w74 + w128;
-    w88 = work[46];
     w88 = w88 + w74;
-    w42 = -0.022464145114942685;
     w42 = w42 - w88;
     w35 = w35 * w35;
     w88 = w35 + w35;
@@ -1217,17 +1121,13 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w88 = w42 * w88;
     w87 = w87 + w88;
     w49 = w49 - w87;
-    w26 = 2.5085262679715864e-05;
     w26 = w26 + w49;
     w49 = w17 * w26;
-    w28 = -5.2947612310059514e-06;
     w28 = w28 - w45;
     w87 = w14 * w28;
     w49 = w49 - w87;
-    w20 = 0.1476246589430022;
     w20 = w20 + w98;
     w87 = w17 * w20;
-    w30 = -0.0004910090598799;
     w30 = w30 + w127;
     w88 = w14 * w30;
     w87 = w87 - w88;
@@ -1242,19 +1142,16 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w42 = 0.09;
     w42 = w42 * w98;
     w71 = w71 + w42;
-    w29 = 0.01744767746836796;
     w29 = w29 + w71;
     w71 = w1 * w29;
     w87 = w87 - w71;
     w99 = w99 - w87;
     w87 = w96 * w101;
-    w106 = work[39];
     w106 = w106 - w87;
     w87 = w106 / w117;
     w71 = w87 * w41;
     w99 = w99 - w71;
     w71 = w85 * w101;
-    w97 = work[59];
     w97 = w97 + w71;
     w71 = w95 * w106;
     w97 = w97 - w71;
@@ -1280,7 +1177,6 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w101 = w101 - w45;
     w45 = w99 / w101;
     w97 = tau[2];
-    w21 = work[20];
     w97 = w97 - w21;
     w21 = w38 * w25;
     w97 = w97 - w21;
@@ -1292,14 +1188,10 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w97 = w97 + w21;
     w21 = w45 * w97;
     w0 = w0 - w21;
-    w24 = work[22];
     w24 = w14 * w24;
-    w124 = work[24];
     w124 = w17 * w124;
     w24 = w24 + w124;
-    w131 = work[25];
     w131 = w17 * w131;
-    w31 = work[21];
     w31 = w14 * w31;
     w131 = w131 - w31;
     w131 = w34 * w131;
@@ -1307,7 +1199,6 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w131 = w8 * w24;
     w31 = w131 * w12;
     w37 = w37 - w60;
-    w18 = 0.0016859767560381822;
     w18 = w18 + w37;
     w48 = w48 + w42;
     w42 = w18 - w48;
@@ -1315,14 +1206,12 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w60 = w42 * w37;
     w51 = w51 * w127;
     w51 = w107 - w51;
-    w23 = 1.699705344780206e-05;
     w23 = w23 + w51;
     w51 = w14 * w14;
     w127 = w51 + w51;
     w76 = w76 - w127;
     w76 = w23 * w76;
     w60 = w60 + w76;
-    w13 = 1.3466772047875347e-05;
     w60 = w13 + w60;
     w60 = w2 * w60;
     w26 = w14 * w26;
@@ -1333,19 +1222,14 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w28 = w20 + w30;
     w28 = w34 * w28;
     w28 = w26 + w28;
-    w15 = 3.658929201603989e-05;
     w28 = w15 - w28;
     w28 = w1 * w28;
     w60 = w60 + w28;
     w31 = w31 - w60;
-    w112 = work[35];
     w112 = w14 * w112;
-    w67 = work[37];
     w67 = w17 * w67;
     w112 = w112 + w67;
-    w136 = work[38];
     w136 = w17 * w136;
-    w80 = work[34];
     w80 = w14 * w80;
     w136 = w136 - w80;
     w136 = w34 * w136;
@@ -1355,12 +1239,9 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w136 = w112 / w117;
     w80 = w136 * w41;
     w31 = w31 - w80;
-    w102 = work[52];
     w102 = w14 * w102;
-    w94 = work[57];
     w94 = w17 * w94;
     w102 = w102 + w94;
-    w70 = work[58];
     w70 = w17 * w70;
     w132 = w14 * w132;
     w70 = w70 + w132;
@@ -1407,10 +1288,8 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w23 = w23 * w37;
     w42 = w42 + w23;
     w48 = w48 + w42;
-    w55 = -1.1;
     w55 = w55 * w40;
     w48 = w48 + w55;
-    w11 = 1.2022712784377878;
     w11 = w11 + w48;
     w24 = w131 * w24;
     w11 = w11 - w24;
@@ -1424,16 +1303,10 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w11 = w11 - w26;
     w26 = w31 / w11;
     w107 = tau[1];
-    w7 = work[2];
     w15 = w15 * w7;
-    w10 = work[5];
     w13 = w13 * w10;
     w15 = w15 - w13;
-    w4 = work[4];
-    w125 = work[19];
     w4 = w4 * w125;
-    w5 = work[1];
-    w16 = work[6];
     w5 = w5 * w16;
     w4 = w4 - w5;
     w15 = w15 + w4;
@@ -1443,14 +1316,10 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w5 = w5 * w2;
     w4 = w4 - w5;
     w15 = w15 + w4;
-    w22 = work[14];
     w22 = w14 * w22;
-    w91 = work[16];
     w91 = w17 * w91;
     w22 = w22 + w91;
-    w52 = work[17];
     w17 = w17 * w52;
-    w53 = work[18];
     w14 = w14 * w53;
     w17 = w17 - w14;
     w34 = w34 * w17;
@@ -1472,12 +1341,10 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w15 = 0.13284830438616912;
     w18 = w18 - w42;
     w18 = w18 + w55;
-    w9 = 1.1942695244088517;
     w9 = w9 + w18;
     w9 = w9 - w29;
     w18 = w2 * w2;
     w9 = w9 * w18;
-    w3 = -0.00011700145389924093;
     w3 = w3 - w49;
     w1 = w1 * w2;
     w1 = w1 + w1;
@@ -1485,10 +1352,8 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     w9 = w9 + w3;
     w29 = w29 + w9;
     w15 = w15 + w29;
-    w19 = work[28];
     w12 = w19 * w12;
     w15 = w15 - w12;
-    w56 = work[42];
     w41 = w56 * w41;
     w15 = w15 - w41;
     w83 = w92 * w83;
@@ -1557,15 +1422,6 @@ static WAM7_NOINLINE void wam7_forward_dynamics_part1(const double *tau, double 
     qdd[6] = w8;
 }
 
-/* qdd = M(q)^-1 (tau - V(q, qd) - G(q)): forward dynamics (M = L^T D L).
- * Operations: 565 add, 6 cos, 21 div, 662 mul, 6 sin */
-void wam7_forward_dynamics(const double *q, const double *qd, const double *tau, double *qdd)
-{
-    double work[66]; /* values one part computes and a later one reads */
-    wam7_forward_dynamics_part0(q, qd, tau, work);
-    wam7_forward_dynamics_part1(tau, qdd, work);
-}
-
 /* Minv = M(q)^-1, symmetric positive definite (M = L^T D L).
  * Operations: 334 add, 6 cos, 36 div, 6 inv, 358 mul, 3 neg, 6 sin */
 void wam7_mass_matrix_inverse(const double *q, double *Minv)
@@ -1576,26 +1432,34 @@ void wam7_mass_matrix_inverse(const double *q, double *Minv)
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59;
     double w60, w61, w62, w63, w64, w65;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[1];
+    angle[1] = q[2];
+    angle[2] = q[3];
+    angle[3] = q[4];
+    angle[4] = q[5];
+    angle[5] = q[6];
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    wam7_sincos(8, angle, sine, cosine);
     w0 = 0.13284830438616912;
     w1 = 0.01744767746836796;
     w2 = 0.0006530067131818411;
     w3 = 7.408226329976235e-05;
     w4 = 0.0006154887207937965;
     w5 = -3.2860968642829067e-07;
-    w6 = q[6];
-    w7 = sin(w6);
+    w7 = sine[5];
     w8 = w7 * w7;
     w9 = w5 * w8;
     w10 = 3.8178593224580816e-07;
-    w6 = cos(w6);
+    w6 = cosine[5];
     w11 = w6 * w7;
     w10 = w10 * w11;
     w9 = w9 + w10;
     w10 = w5 - w9;
     w4 = w4 + w10;
     w10 = w4 - w3;
-    w12 = q[5];
-    w13 = sin(w12);
+    w13 = sine[4];
     w14 = w13 * w13;
     w15 = w10 * w14;
     w16 = -2.0050697830214196e-06;
@@ -1613,7 +1477,7 @@ void wam7_mass_matrix_inverse(const double *q, double *Minv)
     w25 = w20 * w24;
     w25 = w18 + w25;
     w16 = w16 - w25;
-    w12 = cos(w12);
+    w12 = cosine[4];
     w25 = w12 * w13;
     w26 = w25 + w25;
     w26 = w16 * w26;
@@ -1621,8 +1485,7 @@ void wam7_mass_matrix_inverse(const double *q, double *Minv)
     w3 = w3 + w15;
     w2 = w2 + w3;
     w3 = -0.09;
-    w26 = q[4];
-    w27 = cos(w26);
+    w27 = cosine[3];
     w28 = 1.10406465499e-05;
     w29 = -5.1251927736799995e-05;
     w29 = w29 + w24;
@@ -1632,7 +1495,7 @@ void wam7_mass_matrix_inverse(const double *q, double *Minv)
     w31 = w24 - w31;
     w28 = w28 + w31;
     w31 = w27 * w28;
-    w26 = sin(w26);
+    w26 = sine[3];
     w32 = -0.006579525347595999;
     w21 = w21 * w7;
     w23 = w23 * w6;
@@ -1685,8 +1548,7 @@ void wam7_mass_matrix_inverse(const double *q, double *Minv)
     w34 = w34 + w19;
     w33 = w33 + w34;
     w34 = w33 - w3;
-    w19 = q[3];
-    w8 = sin(w19);
+    w8 = sine[2];
     w39 = w8 * w8;
     w40 = w34 * w39;
     w41 = -0.022464145114942685;
@@ -1712,7 +1574,7 @@ void wam7_mass_matrix_inverse(const double *q, double *Minv)
     w14 = w14 + w43;
     w14 = w10 + w14;
     w41 = w41 - w14;
-    w19 = cos(w19);
+    w19 = cosine[2];
     w14 = w19 * w8;
     w44 = w14 + w14;
     w44 = w41 * w44;
@@ -1743,8 +1605,7 @@ void wam7_mass_matrix_inverse(const double *q, double *Minv)
     w33 = w33 + w35;
     w44 = w33 + w44;
     w35 = w48 - w44;
-    w30 = q[2];
-    w49 = sin(w30);
+    w49 = sine[1];
     w50 = w49 * w49;
     w51 = w35 * w50;
     w52 = 1.699705344780206e-05;
@@ -1774,7 +1635,7 @@ void wam7_mass_matrix_inverse(const double *q, double *Minv)
     w23 = w16 * w36;
     w23 = w9 - w23;
     w52 = w52 + w23;
-    w30 = cos(w30);
+    w30 = cosine[1];
     w23 = w30 * w49;
     w54 = w23 + w23;
     w54 = w52 * w54;
@@ -1788,8 +1649,7 @@ void wam7_mass_matrix_inverse(const double *q, double *Minv)
     w48 = w48 + w54;
     w3 = w3 + w48;
     w3 = w3 - w1;
-    w48 = q[1];
-    w56 = sin(w48);
+    w56 = sine[0];
     w57 = w56 * w56;
     w3 = w3 * w57;
     w57 = -0.00011700145389924093;
@@ -1821,7 +1681,7 @@ void wam7_mass_matrix_inverse(const double *q, double *Minv)
     w39 = w15 * w39;
     w55 = w55 + w39;
     w57 = w57 - w55;
-    w48 = cos(w48);
+    w48 = cosine[0];
     w39 = w48 * w56;
     w39 = w39 + w39;
     w57 = w57 * w39;

@@ -6,21 +6,57 @@
 #include "wam7_params_dynamics.h"
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
 
-/* A function of more than 1000 statements is emitted as parts of at most that
- * many, called in order; a value one part computes and a later one reads passes through the
- * caller's work array (on its stack). Compilers optimise such parts in time linear in the code's
- * size; inlined back into one function, they would not. */
-#if defined(__GNUC__)
-#define WAM7_PARAMS_NOINLINE __attribute__((noinline))
-#elif defined(_MSC_VER)
-#define WAM7_PARAMS_NOINLINE __declspec(noinline)
-#else
-#define WAM7_PARAMS_NOINLINE
-#endif
+/* sine[i] = sin(angle[i]) and cosine[i] = cos(angle[i]) for i < count (a multiple of 4): the
+ * joints' sines and cosines, once per call, in one branch-free loop that compilers vectorise;
+ * every lane runs the same IEEE operations, so the bits do not depend on the CPU. x = k pi/2 + r
+ * (pi/2 in three parts, Cody-Waite), fdlibm's minimax polynomials of sin and cos on [-pi/4, pi/4],
+ * placed by k mod 4; |x| > 100000.0, infinities and NaN: the C library (gen/emit/trig.py). */
+static inline void wam7_params_sincos(int count, const double *angle, double *sine, double *cosine)
+{
+    int i;
+    double outside = 0.0;
+    for (i = 0; i < count; ++i) {
+        double x = angle[i], shifted = x * 0x1.45f306dc9c883p-1 + 0x1.8p52, k = shifted - 0x1.8p52;
+        double a = x - k * 0x1.921fb54400000p+0, t = k * 0x1.0b4611a600000p-34, r = a - t, y, z, v, s, c, u;
+        uint64_t quadrant, swap, s_bits, c_bits;
+        t = k * 0x1.3198a2e037073p-69 - ((a - r) - t);
+        a = r - t;
+        y = (r - a) - t; /* r + y = x - k pi/2 */
+        r = a;
+        z = r * r;
+        v = z * r;
+        s = r - ((z * (0.5 * y - v * (0x1.111111110f8a6p-7 + z * (-0x1.a01a019c161d5p-13 + z * (0x1.71de357b1fe7dp-19
+            + z * (-0x1.ae5e68a2b9cebp-26 + z * 0x1.5d93a5acfd57cp-33))))) - y) - v * -0x1.5555555555549p-3);
+        u = 1.0 - 0.5 * z;
+        c = u + (((1.0 - u) - 0.5 * z) + (z * z * (0x1.555555555554cp-5 + z * (-0x1.6c16c16c15177p-10
+            + z * (0x1.a01a019cb1590p-16 + z * (-0x1.27e4f809c52adp-22 + z * (0x1.1ee9ebdb4b1c4p-29
+            + z * -0x1.8fae9be8838d4p-37))))) - r * y));
+        memcpy(&quadrant, &shifted, sizeof quadrant); /* its low bits are k's */
+        memcpy(&s_bits, &s, sizeof s_bits);
+        memcpy(&c_bits, &c, sizeof c_bits);
+        swap = (s_bits ^ c_bits) & ((uint64_t)0 - (quadrant & 1u));
+        s_bits ^= swap ^ ((quadrant & 2u) << 62);
+        c_bits ^= swap ^ (((quadrant + 1u) & 2u) << 62);
+        memcpy(&sine[i], &s_bits, sizeof s_bits);
+        memcpy(&cosine[i], &c_bits, sizeof c_bits);
+        outside += fabs(x) <= 100000.0 ? 0.0 : 1.0;
+    }
+    if (outside != 0.0) {
+        for (i = 0; i < count; ++i) {
+            if (!(fabs(angle[i]) <= 100000.0)) {
+                sine[i] = sin(angle[i]);
+                cosine[i] = cos(angle[i]);
+            }
+        }
+    }
+}
 
-/* wam7_params_forward_dynamics, part 1 of 2. */
-static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double *q, const double *qd, const double *tau, const double *p, double *work)
+/* qdd = M(q)^-1 (tau - V(q, qd) - G(q)): forward dynamics (M = L^T D L).
+ * Operations: 622 add, 6 cos, 28 div, 676 mul, 1 neg, 6 sin */
+void wam7_params_forward_dynamics(const double *q, const double *qd, const double *tau, double *qdd, const double *p)
 {
     double w0, w1, w2, w3, w4, w5, w6, w7, w8, w9, w10, w11;
     double w12, w13, w14, w15, w16, w17, w18, w19, w20, w21, w22, w23;
@@ -34,13 +70,19 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     double w108, w109, w110, w111, w112, w113, w114, w115, w116, w117, w118, w119;
     double w120, w121, w122, w123, w124, w125, w126, w127, w128, w129, w130, w131;
     double w132, w133, w134, w135, w136, w137, w138, w139, w140, w141, w142, w143;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[1];
+    angle[1] = q[2];
+    angle[2] = q[3];
+    angle[3] = q[4];
+    angle[4] = q[5];
+    angle[5] = q[6];
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    wam7_params_sincos(8, angle, sine, cosine);
     w0 = tau[0];
-    w1 = q[1];
-    w2 = sin(w1);
-    work[0] = w2;
-    w3 = q[2];
-    w4 = cos(w3);
-    work[1] = w4;
+    w2 = sine[0];
+    w4 = cosine[1];
     w5 = p[24];
     w6 = p[39];
     w7 = 0.002025;
@@ -71,24 +113,18 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w7 = w7 * w20;
     w15 = w15 + w7;
     w5 = w5 - w15;
-    work[2] = w5;
     w21 = qd[1];
     w22 = w4 * w21;
-    w3 = sin(w3);
-    work[3] = w3;
+    w3 = sine[1];
     w23 = qd[0];
     w24 = w2 * w23;
-    work[4] = w24;
     w25 = w3 * w24;
     w22 = w22 + w25;
     w25 = qd[2];
     w26 = w22 * w25;
-    w1 = cos(w1);
-    work[5] = w1;
+    w1 = cosine[0];
     w23 = w1 * w23;
-    work[6] = w23;
     w27 = w23 * w21;
-    work[7] = w27;
     w28 = w4 * w27;
     w26 = w26 - w28;
     w28 = w5 * w26;
@@ -100,7 +136,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w32 = p[32];
     w33 = w30 * w32;
     w29 = w29 - w33;
-    work[8] = w29;
     w33 = w3 * w27;
     w34 = w3 * w21;
     w35 = w4 * w24;
@@ -110,25 +145,20 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w35 = w29 * w33;
     w28 = w28 + w35;
     w35 = p[22];
-    work[9] = w35;
     w36 = w30 * w35;
     w37 = p[25];
     w36 = w36 - w37;
-    work[10] = w36;
     w37 = w24 * w21;
-    work[11] = w37;
     w38 = w36 * w37;
     w28 = w28 - w38;
     w38 = w36 * w34;
     w39 = p[28];
-    work[12] = w39;
     w40 = w39 * w22;
     w38 = w38 - w40;
     w40 = p[26];
     w40 = w40 + w17;
     w7 = w6 + w7;
     w40 = w40 + w7;
-    work[13] = w40;
     w25 = w23 + w25;
     w7 = w40 * w25;
     w38 = w38 + w7;
@@ -140,10 +170,8 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w7 = w7 - w41;
     w28 = w28 + w7;
     w31 = w31 + w32;
-    work[14] = w31;
     w7 = -9.81;
     w41 = w7 * w1;
-    work[15] = w41;
     w42 = -0.55;
     w43 = w24 * w24;
     w44 = w21 * w21;
@@ -152,9 +180,7 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w43 = w41 - w43;
     w44 = w31 * w43;
     w28 = w28 - w44;
-    w44 = q[3];
-    w45 = cos(w44);
-    work[16] = w45;
+    w45 = cosine[2];
     w46 = p[34];
     w47 = p[49];
     w48 = w18 * w12;
@@ -165,10 +191,8 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w52 = w47 + w52;
     w46 = w46 + w52;
     w46 = w46 - w6;
-    work[17] = w46;
     w6 = w45 * w26;
-    w44 = sin(w44);
-    work[18] = w44;
+    w44 = sine[2];
     w52 = w44 * w37;
     w6 = w6 + w52;
     w52 = w45 * w25;
@@ -188,7 +212,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w59 = w55 * w50;
     w58 = w58 + w59;
     w57 = w57 - w58;
-    work[19] = w57;
     w58 = w45 * w37;
     w59 = w44 * w26;
     w58 = w58 - w59;
@@ -202,12 +225,10 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w60 = p[35];
     w32 = w55 * w32;
     w60 = w60 - w32;
-    work[20] = w60;
     w32 = w60 * w33;
     w54 = w54 + w32;
     w32 = w60 * w59;
     w61 = p[38];
-    work[21] = w61;
     w62 = w61 * w52;
     w32 = w32 + w62;
     w62 = p[36];
@@ -216,7 +237,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w13 = w13 + w51;
     w13 = w47 + w13;
     w62 = w62 + w13;
-    work[22] = w62;
     w53 = w22 + w53;
     w13 = w62 * w53;
     w32 = w32 + w13;
@@ -231,7 +251,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w48 = w13 * w12;
     w50 = w50 + w48;
     w50 = w50 - w56;
-    work[23] = w50;
     w56 = w34 * w22;
     w48 = w56 - w37;
     w9 = w30 * w48;
@@ -239,7 +258,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w64 = w63 * w27;
     w65 = w4 * w64;
     w7 = w7 * w2;
-    work[24] = w7;
     w66 = w24 * w23;
     w66 = w42 * w66;
     w66 = w7 + w66;
@@ -248,17 +266,13 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w9 = w9 - w65;
     w67 = w50 * w9;
     w54 = w54 + w67;
-    w67 = q[4];
-    w68 = cos(w67);
-    work[25] = w68;
+    w68 = cosine[3];
     w69 = p[44];
     w70 = p[59];
     w69 = w69 + w70;
     w69 = w69 - w47;
-    work[26] = w69;
     w47 = w68 * w6;
-    w67 = sin(w67);
-    work[27] = w67;
+    w67 = sine[3];
     w71 = w67 * w33;
     w47 = w47 + w71;
     w71 = w68 * w53;
@@ -269,7 +283,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w47 = w47 + w73;
     w73 = w69 * w47;
     w74 = p[47];
-    work[28] = w74;
     w75 = w68 * w33;
     w76 = w67 * w6;
     w75 = w75 - w76;
@@ -281,17 +294,14 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w77 = w74 * w75;
     w73 = w73 + w77;
     w77 = p[45];
-    work[29] = w77;
     w78 = w77 * w58;
     w73 = w73 + w78;
     w78 = p[46];
     w78 = w78 + w70;
-    work[30] = w78;
     w72 = w52 + w72;
     w79 = w78 * w72;
     w80 = w77 * w76;
     w81 = p[48];
-    work[31] = w81;
     w82 = w81 * w71;
     w80 = w80 + w82;
     w79 = w79 - w80;
@@ -305,7 +315,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w80 = p[43];
     w83 = p[52];
     w80 = w80 + w83;
-    work[32] = w80;
     w83 = w59 * w52;
     w84 = w33 - w83;
     w85 = w55 * w84;
@@ -332,9 +341,7 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w85 = w85 - w89;
     w92 = w80 * w85;
     w73 = w73 - w92;
-    w92 = q[5];
-    w93 = cos(w92);
-    work[33] = w93;
+    w93 = cosine[4];
     w94 = p[54];
     w95 = p[66];
     w96 = 0.0036;
@@ -348,10 +355,8 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w96 = w95 + w96;
     w94 = w94 + w96;
     w94 = w94 - w70;
-    work[34] = w94;
     w70 = w93 * w47;
-    w92 = sin(w92);
-    work[35] = w92;
+    w92 = sine[4];
     w99 = w92 * w58;
     w70 = w70 + w99;
     w99 = w93 * w72;
@@ -362,7 +367,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w70 = w70 - w101;
     w101 = w94 * w70;
     w102 = p[57];
-    work[36] = w102;
     w103 = w93 * w58;
     w104 = w92 * w47;
     w103 = w103 - w104;
@@ -419,13 +423,11 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w111 = w111 - w87;
     w87 = w14 * w111;
     w101 = w101 + w87;
-    w87 = q[6];
-    w113 = cos(w87);
+    w113 = cosine[5];
     w114 = p[64];
     w114 = w114 - w95;
-    work[37] = w114;
     w95 = w113 * w70;
-    w87 = sin(w87);
+    w87 = sine[5];
     w115 = w87 * w75;
     w95 = w95 + w115;
     w115 = w113 * w100;
@@ -454,7 +456,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w124 = w123 * w115;
     w122 = w122 + w124;
     w124 = p[69];
-    work[38] = w124;
     w116 = w99 + w116;
     w125 = w124 * w116;
     w122 = w122 + w125;
@@ -581,7 +582,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w132 = w132 - w79;
     w138 = w138 + w132;
     w132 = p[41];
-    work[39] = w132;
     w85 = w132 * w85;
     w138 = w138 + w85;
     w70 = w105 * w70;
@@ -606,7 +606,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w129 = w97 * w122;
     w117 = w117 - w129;
     w70 = w70 + w117;
-    work[40] = w70;
     w138 = w138 + w70;
     w117 = w67 * w138;
     w130 = w130 - w117;
@@ -676,7 +675,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w11 = w11 + w8;
     w12 = w55 * w12;
     w11 = w11 + w12;
-    work[41] = w11;
     w9 = w11 * w9;
     w104 = w104 - w9;
     w82 = w76 * w82;
@@ -696,14 +694,12 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w135 = w93 * w135;
     w101 = w101 + w135;
     w82 = w82 - w101;
-    work[42] = w82;
     w101 = w55 * w141;
     w101 = w82 + w101;
     w104 = w104 - w101;
     w101 = w44 * w104;
     w130 = w130 - w101;
     w28 = w28 + w130;
-    work[43] = w28;
     w130 = w4 * w28;
     w101 = w29 * w26;
     w135 = w39 * w37;
@@ -721,7 +717,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w19 = w19 + w25;
     w25 = w30 * w20;
     w19 = w19 + w25;
-    work[44] = w19;
     w43 = w19 * w43;
     w101 = w101 + w43;
     w6 = w60 * w6;
@@ -759,7 +754,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w122 = w122 + w117;
     w73 = w73 - w122;
     w6 = w6 + w73;
-    work[45] = w6;
     w83 = w83 * w50;
     w112 = w112 * w11;
     w83 = w83 + w112;
@@ -774,7 +768,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w83 = w30 * w83;
     w83 = w6 + w83;
     w101 = w101 + w83;
-    work[46] = w101;
     w83 = w3 * w101;
     w130 = w130 - w83;
     w56 = w56 + w37;
@@ -785,7 +778,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w84 = w44 * w84;
     w129 = w129 - w84;
     w56 = w56 + w129;
-    work[47] = w56;
     w129 = w3 * w56;
     w48 = w48 * w19;
     w84 = w34 * w34;
@@ -797,7 +789,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w98 = w98 + w96;
     w98 = w98 + w141;
     w48 = w48 + w98;
-    work[48] = w48;
     w141 = w4 * w48;
     w129 = w129 + w141;
     w129 = w42 * w129;
@@ -805,38 +796,30 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w129 = p[14];
     w141 = 0.30250000000000005;
     w16 = w16 + w20;
-    work[49] = w16;
     w141 = w141 * w16;
     w20 = w63 * w35;
     w141 = w141 + w20;
     w15 = w15 + w141;
     w129 = w129 + w15;
     w141 = p[19];
-    work[50] = w141;
     w129 = w129 - w141;
-    work[51] = w129;
     w20 = w129 * w27;
     w96 = p[17];
-    work[52] = w96;
     w84 = w96 * w37;
     w20 = w20 + w84;
     w84 = p[18];
-    work[53] = w84;
     w90 = w84 * w23;
     w64 = p[15];
-    work[54] = w64;
     w83 = w64 * w24;
     w90 = w90 - w83;
     w83 = p[16];
     w83 = w83 + w15;
-    work[55] = w83;
     w15 = w83 * w21;
     w90 = w90 + w15;
     w15 = w23 * w90;
     w76 = w96 * w24;
     w86 = w84 * w21;
     w76 = w76 - w86;
-    work[56] = w76;
     w86 = w21 * w76;
     w15 = w15 + w86;
     w20 = w20 + w15;
@@ -848,7 +831,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w15 = w15 - w86;
     w86 = w64 * w21;
     w15 = w15 + w86;
-    work[57] = w15;
     w21 = w21 * w15;
     w90 = w24 * w90;
     w21 = w21 + w90;
@@ -872,7 +854,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w54 = w54 + w104;
     w98 = w98 - w54;
     w26 = w26 + w98;
-    work[58] = w26;
     w20 = w20 - w26;
     w20 = w1 * w20;
     w130 = w130 + w20;
@@ -885,7 +866,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w20 = w20 - w98;
     w98 = w97 * w20;
     w130 = w130 + w98;
-    work[59] = w130;
     w98 = w93 * w130;
     w54 = w92 * w124;
     w98 = w98 + w54;
@@ -898,26 +878,22 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w123 = w125 + w133;
     w104 = w97 * w123;
     w104 = w121 + w104;
-    work[60] = w104;
     w65 = w67 * w104;
     w54 = w54 - w65;
     w65 = w68 * w20;
     w66 = w93 * w123;
     w34 = w67 * w66;
     w65 = w65 - w34;
-    work[61] = w65;
     w34 = w13 * w65;
     w54 = w54 + w34;
     w34 = w45 * w54;
     w22 = w92 * w130;
     w135 = w93 * w124;
     w22 = w22 - w135;
-    work[62] = w22;
     w135 = w55 * w65;
     w135 = w22 - w135;
     w17 = w44 * w135;
     w34 = w34 - w17;
-    work[63] = w34;
     w17 = w4 * w34;
     w98 = w67 * w98;
     w33 = w68 * w104;
@@ -930,19 +906,16 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w21 = w55 * w123;
     w33 = w33 - w21;
     w98 = w98 + w33;
-    work[64] = w98;
     w33 = w44 * w66;
     w21 = w45 * w123;
     w33 = w33 + w21;
     w33 = w30 * w33;
     w33 = w98 - w33;
-    work[65] = w33;
     w21 = w3 * w33;
     w17 = w17 - w21;
     w123 = w44 * w123;
     w66 = w45 * w66;
     w123 = w123 - w66;
-    work[66] = w123;
     w66 = w3 * w123;
     w21 = w4 * w65;
     w66 = w66 + w21;
@@ -954,22 +927,15 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w135 = w45 * w135;
     w54 = w54 + w135;
     w66 = w66 - w54;
-    work[67] = w66;
     w54 = w1 * w66;
     w17 = w17 - w54;
-    work[68] = w17;
     w54 = w17 / w124;
-    work[69] = w54;
     w135 = tau[6];
     w135 = w135 - w137;
-    work[70] = w135;
     w137 = w54 * w135;
     w0 = w0 + w137;
-    work[71] = w0;
     w137 = w104 / w124;
-    work[72] = w137;
     w21 = w137 * w17;
-    work[73] = w21;
     w113 = w113 * w87;
     w90 = w114 * w113;
     w86 = 1.0;
@@ -981,168 +947,97 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part0(const double
     w105 = w105 + w90;
     w90 = w93 * w105;
     w133 = w133 + w125;
-    work[74] = w133;
     w97 = w97 * w133;
     w121 = w121 + w97;
     w107 = w107 + w121;
     w121 = w92 * w107;
     w90 = w90 + w121;
-    work[75] = w90;
     w121 = w68 * w90;
     w87 = w114 * w87;
     w113 = w113 + w113;
     w118 = w118 * w113;
     w87 = w87 + w118;
-    work[76] = w87;
     w110 = w110 + w87;
-    work[77] = w110;
     w118 = w67 * w110;
     w121 = w121 - w118;
     w118 = w93 * w14;
-    work[78] = w118;
     w109 = w109 + w20;
     w20 = w92 * w109;
-    work[79] = w20;
     w113 = w118 + w20;
     w97 = w67 * w113;
-    work[80] = w97;
     w125 = w13 * w97;
     w121 = w121 - w125;
-    work[81] = w121;
     w125 = w45 * w121;
     w105 = w92 * w105;
     w107 = w93 * w107;
     w105 = w105 - w107;
-    work[82] = w105;
     w107 = w55 * w97;
     w107 = w105 + w107;
-    work[83] = w107;
     w112 = w44 * w107;
     w125 = w125 - w112;
-    work[84] = w125;
     w112 = w4 * w125;
-    work[85] = w112;
     w73 = w67 * w90;
     w122 = w68 * w110;
     w73 = w73 + w122;
-    work[86] = w73;
     w109 = w93 * w109;
     w14 = w92 * w14;
     w109 = w109 - w14;
-    work[87] = w109;
     w14 = w55 * w109;
-    work[88] = w14;
     w113 = w68 * w113;
-    work[89] = w113;
-}
-
-/* wam7_params_forward_dynamics, part 2 of 2. */
-static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double *tau, double *qdd, const double *p, double *work)
-{
-    double w0, w1, w2, w3, w4, w5, w6, w7, w10, w11, w13, w14;
-    double w15, w16, w17, w18, w19, w20, w21, w22, w23, w24, w26, w27;
-    double w28, w29, w30, w31, w33, w34, w35, w36, w37, w39, w40, w41;
-    double w42, w44, w45, w46, w47, w48, w49, w50, w54, w55, w56, w57;
-    double w60, w61, w62, w63, w64, w65, w66, w67, w68, w69, w70, w71;
-    double w73, w74, w76, w77, w78, w80, w81, w82, w83, w84, w86, w87;
-    double w90, w92, w93, w94, w96, w97, w98, w101, w102, w104, w105, w107;
-    double w109, w110, w112, w113, w114, w117, w118, w121, w122, w123, w124, w125;
-    double w129, w130, w132, w133, w135, w137, w140, w141;
-    w13 = -0.3;
-    w113 = work[89];
     w122 = w13 * w113;
-    w14 = work[88];
     w14 = w14 + w122;
-    w73 = work[86];
     w73 = w73 + w14;
-    w45 = work[16];
-    w109 = work[87];
     w14 = w45 * w109;
-    w44 = work[18];
     w122 = w44 * w113;
     w14 = w14 - w122;
-    w30 = 0.045;
     w14 = w30 * w14;
     w14 = w73 + w14;
-    w3 = work[3];
     w122 = w3 * w14;
-    w112 = work[85];
     w112 = w112 - w122;
     w113 = w45 * w113;
     w122 = w44 * w109;
     w113 = w113 + w122;
     w122 = w3 * w113;
-    w4 = work[1];
-    w97 = work[80];
     w117 = w4 * w97;
     w122 = w122 + w117;
-    w42 = -0.55;
     w122 = w42 * w122;
     w112 = w112 - w122;
-    w2 = work[0];
     w112 = w2 * w112;
-    w121 = work[81];
     w121 = w44 * w121;
-    w107 = work[83];
     w107 = w45 * w107;
     w121 = w121 + w107;
     w107 = w30 * w97;
     w121 = w121 + w107;
-    w1 = work[5];
     w107 = w1 * w121;
     w112 = w112 + w107;
-    w21 = work[73];
     w21 = w21 - w112;
-    w137 = work[72];
-    w104 = work[60];
     w104 = w137 * w104;
-    w110 = work[77];
     w104 = w110 - w104;
     w112 = w21 / w104;
     w107 = tau[5];
-    w70 = work[40];
     w107 = w107 - w70;
-    w135 = work[70];
     w70 = w137 * w135;
     w107 = w107 - w70;
     w70 = w112 * w107;
-    w0 = work[71];
     w0 = w0 - w70;
-    w81 = work[31];
-    w105 = work[82];
     w81 = w81 + w105;
-    w67 = work[27];
     w70 = w67 * w81;
-    w114 = work[37];
-    w87 = work[76];
     w114 = w114 - w87;
-    w94 = work[34];
     w94 = w94 + w114;
-    w124 = work[38];
     w114 = w94 - w124;
-    w93 = work[33];
-    w92 = work[35];
     w93 = w93 * w92;
     w87 = w114 * w93;
-    w102 = work[36];
-    w130 = work[59];
     w102 = w102 + w130;
     w92 = w92 * w92;
     w130 = w92 + w92;
-    w86 = 1.0;
     w130 = w86 - w130;
     w130 = w102 * w130;
     w87 = w87 - w130;
-    w77 = work[29];
     w77 = w77 + w87;
-    w68 = work[25];
     w87 = w68 * w77;
     w70 = w70 - w87;
-    w132 = work[39];
     w132 = w132 + w109;
     w109 = w68 * w132;
-    w80 = work[32];
-    w133 = work[74];
     w80 = w80 + w133;
     w133 = w67 * w80;
     w109 = w109 - w133;
@@ -1154,9 +1049,7 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w102 = w102 * w93;
     w114 = w114 - w102;
     w102 = w124 + w114;
-    w78 = work[30];
     w78 = w78 + w102;
-    w55 = -0.045;
     w102 = w55 * w109;
     w93 = w78 + w102;
     w92 = w44 * w93;
@@ -1189,9 +1082,7 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w140 = w140 - w87;
     w87 = w1 * w140;
     w92 = w92 - w87;
-    w22 = work[62];
     w87 = w22 / w124;
-    w17 = work[68];
     w93 = w87 * w17;
     w92 = w92 + w93;
     w93 = w137 * w22;
@@ -1205,7 +1096,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w22 = w22 - w93;
     w93 = w92 / w22;
     w71 = tau[4];
-    w82 = work[42];
     w71 = w71 - w82;
     w82 = w87 * w135;
     w71 = w71 + w82;
@@ -1213,17 +1103,13 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w71 = w71 - w82;
     w82 = w93 * w71;
     w0 = w0 + w82;
-    w98 = work[64];
     w82 = w98 / w124;
     w47 = w82 * w17;
     w94 = w94 - w114;
-    w69 = work[26];
     w69 = w69 + w94;
     w94 = w69 - w110;
     w68 = w68 * w67;
     w114 = w94 * w68;
-    w74 = work[28];
-    w90 = work[75];
     w74 = w74 + w90;
     w67 = w67 * w67;
     w90 = w67 + w67;
@@ -1233,12 +1119,10 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w132 = w132 + w80;
     w80 = w55 * w132;
     w114 = w114 - w80;
-    w60 = work[20];
     w60 = w60 + w114;
     w114 = w45 * w60;
     w80 = w13 * w132;
     w77 = w77 - w80;
-    w61 = work[21];
     w77 = w77 - w61;
     w61 = w44 * w77;
     w114 = w114 - w61;
@@ -1248,19 +1132,14 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w74 = w74 * w68;
     w94 = w94 + w74;
     w110 = w110 + w94;
-    w20 = work[79];
-    w118 = work[78];
     w20 = w20 + w118;
     w13 = w13 * w20;
     w102 = w102 + w13;
     w102 = w102 + w102;
     w110 = w110 + w102;
-    w62 = work[22];
     w62 = w62 + w110;
-    w11 = work[41];
     w11 = w11 + w109;
     w110 = w45 * w11;
-    w50 = work[23];
     w50 = w50 + w20;
     w102 = w44 * w50;
     w110 = w110 - w102;
@@ -1301,7 +1180,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w98 = w98 - w117;
     w117 = w47 / w98;
     w73 = tau[3];
-    w6 = work[45];
     w73 = w73 - w6;
     w6 = w82 * w135;
     w73 = w73 - w6;
@@ -1311,18 +1189,14 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w73 = w73 - w6;
     w6 = w117 * w73;
     w0 = w0 - w6;
-    w66 = work[67];
     w6 = w66 / w124;
     w118 = w6 * w17;
     w11 = w11 + w50;
     w50 = w30 * w11;
     w69 = w69 - w94;
-    w49 = -0.6;
     w49 = w49 * w20;
     w69 = w69 + w49;
-    w46 = work[17];
     w46 = w46 + w69;
-    w10 = -0.09;
     w10 = w10 * w109;
     w78 = w78 + w10;
     w10 = w46 - w78;
@@ -1331,7 +1205,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w55 = w55 * w20;
     w55 = w55 + w133;
     w70 = w70 + w55;
-    w57 = work[19];
     w57 = w57 - w70;
     w44 = w44 * w44;
     w70 = w44 + w44;
@@ -1339,17 +1212,13 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w70 = w57 * w70;
     w69 = w69 + w70;
     w50 = w50 - w69;
-    w36 = work[10];
     w36 = w36 + w50;
     w50 = w4 * w36;
-    w39 = work[12];
     w39 = w39 + w60;
     w69 = w3 * w39;
     w50 = w50 + w69;
-    w19 = work[44];
     w19 = w19 + w110;
     w69 = w4 * w19;
-    w31 = work[14];
     w31 = w31 + w132;
     w70 = w3 * w31;
     w69 = w69 - w70;
@@ -1361,10 +1230,8 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w57 = w57 * w45;
     w10 = w10 + w57;
     w78 = w78 + w10;
-    w18 = 0.09;
     w18 = w18 * w110;
     w78 = w78 + w18;
-    w40 = work[13];
     w40 = w40 + w78;
     w78 = w1 * w40;
     w69 = w69 - w78;
@@ -1400,7 +1267,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w66 = w66 - w110;
     w110 = w118 / w66;
     w140 = tau[2];
-    w26 = work[58];
     w140 = w140 - w26;
     w26 = w6 * w135;
     w140 = w140 - w26;
@@ -1412,14 +1278,10 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w140 = w140 - w26;
     w26 = w110 * w140;
     w0 = w0 - w26;
-    w34 = work[63];
     w34 = w3 * w34;
-    w33 = work[65];
     w33 = w4 * w33;
     w34 = w34 + w33;
-    w123 = work[66];
     w123 = w4 * w123;
-    w65 = work[61];
     w65 = w3 * w65;
     w123 = w123 - w65;
     w123 = w42 * w123;
@@ -1427,7 +1289,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w123 = w34 / w124;
     w65 = w123 * w17;
     w46 = w46 - w10;
-    w5 = work[2];
     w5 = w5 + w46;
     w62 = w62 + w18;
     w18 = w5 - w62;
@@ -1435,14 +1296,12 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w10 = w18 * w46;
     w30 = w30 * w132;
     w30 = w114 - w30;
-    w29 = work[8];
     w29 = w29 + w30;
     w30 = w3 * w3;
     w132 = w30 + w30;
     w86 = w86 - w132;
     w86 = w29 * w86;
     w10 = w10 + w86;
-    w64 = work[54];
     w10 = w64 + w10;
     w10 = w2 * w10;
     w36 = w3 * w36;
@@ -1453,12 +1312,10 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w39 = w19 + w31;
     w39 = w42 * w39;
     w39 = w36 + w39;
-    w84 = work[53];
     w39 = w84 + w39;
     w39 = w1 * w39;
     w10 = w10 - w39;
     w65 = w65 - w10;
-    w125 = work[84];
     w125 = w3 * w125;
     w14 = w4 * w14;
     w125 = w125 + w14;
@@ -1521,10 +1378,8 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w29 = w29 * w46;
     w18 = w18 + w29;
     w62 = w62 + w18;
-    w63 = -1.1;
     w63 = w63 * w11;
     w62 = w62 + w63;
-    w83 = work[55];
     w83 = w83 + w62;
     w34 = w123 * w34;
     w83 = w83 - w34;
@@ -1538,40 +1393,26 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w83 = w83 - w36;
     w36 = w65 / w83;
     w114 = tau[1];
-    w23 = work[6];
-    w15 = work[57];
     w23 = w23 * w15;
-    w24 = work[4];
-    w76 = work[56];
     w24 = w24 * w76;
     w23 = w23 - w24;
-    w27 = work[7];
     w64 = w64 * w27;
-    w37 = work[11];
     w84 = w84 * w37;
     w64 = w64 + w84;
     w23 = w23 - w64;
     w64 = p[11];
-    w41 = work[15];
     w64 = w64 * w41;
-    w16 = work[49];
     w16 = w42 * w16;
-    w35 = work[9];
     w35 = w35 + w16;
     w16 = p[13];
     w35 = w35 - w16;
-    w7 = work[24];
     w35 = w35 * w7;
     w64 = w64 - w35;
     w23 = w23 + w64;
-    w28 = work[43];
     w28 = w3 * w28;
-    w101 = work[46];
     w101 = w4 * w101;
     w28 = w28 + w101;
-    w56 = work[47];
     w4 = w4 * w56;
-    w48 = work[48];
     w3 = w3 * w48;
     w4 = w4 - w3;
     w42 = w42 * w4;
@@ -1591,16 +1432,13 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w23 = w36 * w114;
     w0 = w0 - w23;
     w23 = p[6];
-    w141 = work[50];
     w23 = w23 + w141;
     w5 = w5 - w18;
     w5 = w5 + w63;
-    w129 = work[51];
     w129 = w129 + w5;
     w129 = w129 - w40;
     w5 = w2 * w2;
     w129 = w129 * w5;
-    w96 = work[52];
     w96 = w96 + w50;
     w1 = w1 * w2;
     w1 = w1 + w1;
@@ -1608,7 +1446,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     w129 = w129 - w96;
     w40 = w40 + w129;
     w23 = w23 + w40;
-    w54 = work[69];
     w17 = w54 * w17;
     w23 = w23 - w17;
     w21 = w112 * w21;
@@ -1679,15 +1516,6 @@ static WAM7_PARAMS_NOINLINE void wam7_params_forward_dynamics_part1(const double
     qdd[6] = w135;
 }
 
-/* qdd = M(q)^-1 (tau - V(q, qd) - G(q)): forward dynamics (M = L^T D L).
- * Operations: 622 add, 6 cos, 28 div, 676 mul, 1 neg, 6 sin */
-void wam7_params_forward_dynamics(const double *q, const double *qd, const double *tau, double *qdd, const double *p)
-{
-    double work[90]; /* values one part computes and a later one reads */
-    wam7_params_forward_dynamics_part0(q, qd, tau, p, work);
-    wam7_params_forward_dynamics_part1(tau, qdd, p, work);
-}
-
 /* Minv = M(q)^-1, symmetric positive definite (M = L^T D L).
  * Operations: 389 add, 6 cos, 42 div, 7 inv, 372 mul, 4 neg, 6 sin */
 void wam7_params_mass_matrix_inverse(const double *q, double *Minv, const double *p)
@@ -1698,6 +1526,16 @@ void wam7_params_mass_matrix_inverse(const double *q, double *Minv, const double
     double w36, w37, w38, w39, w40, w41, w42, w43, w44, w45, w46, w47;
     double w48, w49, w50, w51, w52, w53, w54, w55, w56, w57, w58, w59;
     double w60, w61, w62, w63, w64, w65, w66;
+    double angle[8], sine[8], cosine[8];
+    angle[0] = q[1];
+    angle[1] = q[2];
+    angle[2] = q[3];
+    angle[3] = q[4];
+    angle[4] = q[5];
+    angle[5] = q[6];
+    angle[6] = 0.0;
+    angle[7] = 0.0;
+    wam7_params_sincos(8, angle, sine, cosine);
     w0 = p[6];
     w1 = p[19];
     w0 = w0 + w1;
@@ -1748,12 +1586,11 @@ void wam7_params_mass_matrix_inverse(const double *q, double *Minv, const double
     w20 = w20 - w18;
     w25 = p[64];
     w25 = w25 - w21;
-    w21 = q[6];
-    w26 = sin(w21);
+    w26 = sine[5];
     w27 = w26 * w26;
     w28 = w25 * w27;
     w29 = p[65];
-    w21 = cos(w21);
+    w21 = cosine[5];
     w30 = w21 * w26;
     w31 = w30 + w30;
     w31 = w29 * w31;
@@ -1761,8 +1598,7 @@ void wam7_params_mass_matrix_inverse(const double *q, double *Minv, const double
     w31 = w25 - w28;
     w20 = w20 + w31;
     w31 = w20 - w19;
-    w32 = q[5];
-    w33 = sin(w32);
+    w33 = sine[4];
     w34 = w33 * w33;
     w35 = w31 * w34;
     w36 = p[57];
@@ -1779,15 +1615,14 @@ void wam7_params_mass_matrix_inverse(const double *q, double *Minv, const double
     w43 = w23 * w41;
     w38 = w38 + w43;
     w36 = w36 + w38;
-    w32 = cos(w32);
+    w32 = cosine[4];
     w43 = w32 * w33;
     w44 = w43 + w43;
     w44 = w36 * w44;
     w35 = w35 - w44;
     w44 = w19 + w35;
     w17 = w17 + w44;
-    w44 = q[4];
-    w45 = cos(w44);
+    w45 = cosine[3];
     w46 = p[41];
     w47 = p[51];
     w47 = w47 + w41;
@@ -1800,7 +1635,7 @@ void wam7_params_mass_matrix_inverse(const double *q, double *Minv, const double
     w48 = w48 - w24;
     w46 = w46 + w48;
     w24 = w45 * w46;
-    w44 = sin(w44);
+    w44 = sine[3];
     w49 = p[43];
     w50 = p[52];
     w49 = w49 + w50;
@@ -1865,8 +1700,7 @@ void wam7_params_mass_matrix_inverse(const double *q, double *Minv, const double
     w57 = w57 + w54;
     w51 = w51 + w57;
     w57 = w51 - w11;
-    w54 = q[3];
-    w39 = sin(w54);
+    w39 = sine[2];
     w37 = w39 * w39;
     w27 = w57 * w37;
     w59 = -0.045;
@@ -1900,7 +1734,7 @@ void wam7_params_mass_matrix_inverse(const double *q, double *Minv, const double
     w31 = w31 + w34;
     w31 = w29 + w31;
     w61 = w61 - w31;
-    w54 = cos(w54);
+    w54 = cosine[2];
     w31 = w54 * w39;
     w43 = w31 + w31;
     w43 = w61 * w43;
@@ -1955,8 +1789,7 @@ void wam7_params_mass_matrix_inverse(const double *q, double *Minv, const double
     w51 = w51 + w35;
     w6 = w51 + w6;
     w35 = w1 - w6;
-    w21 = q[2];
-    w14 = sin(w21);
+    w14 = sine[1];
     w56 = w14 * w14;
     w53 = w35 * w56;
     w10 = p[27];
@@ -1994,7 +1827,7 @@ void wam7_params_mass_matrix_inverse(const double *q, double *Minv, const double
     w22 = w27 * w18;
     w22 = w28 - w22;
     w10 = w10 + w22;
-    w21 = cos(w21);
+    w21 = cosine[1];
     w22 = w21 * w14;
     w50 = w22 + w22;
     w50 = w10 * w50;
@@ -2007,8 +1840,7 @@ void wam7_params_mass_matrix_inverse(const double *q, double *Minv, const double
     w1 = w1 + w5;
     w11 = w11 + w1;
     w11 = w11 - w2;
-    w1 = q[1];
-    w64 = sin(w1);
+    w64 = sine[0];
     w65 = w64 * w64;
     w11 = w11 * w65;
     w65 = p[17];
@@ -2045,7 +1877,7 @@ void wam7_params_mass_matrix_inverse(const double *q, double *Minv, const double
     w16 = w62 * w16;
     w50 = w50 + w16;
     w65 = w65 + w50;
-    w1 = cos(w1);
+    w1 = cosine[0];
     w16 = w1 * w64;
     w16 = w16 + w16;
     w65 = w65 * w16;
