@@ -49,6 +49,12 @@ def test_operation_counts_are_what_the_generated_folders_record():
     assert ["wam7", "inverse_dynamics", 360, 288, 0, 6, 6] in data["rows"]
 
 
+def test_the_operation_table_has_every_function_a_manifest_records():
+    """No function of a generated folder is left out of the table (results.FUNCTIONS covers them)."""
+    for manifest in (ROOT / "generated").glob("*/manifest.json"):
+        assert set(json.loads(manifest.read_text())["operations"]) <= set(results.FUNCTIONS), manifest
+
+
 def written(tmp_path: Path, **changes) -> Path:
     path = tmp_path / "table.json"
     results.write(path, command="python -m example", title="An example", columns=["a", "b"], rows=[[1, 2.5]],

@@ -165,8 +165,12 @@ def provenance(data: dict) -> str:
 
 # --- the operation counts of the shipped generated folders ------------------------------------
 
-FUNCTIONS = ("inverse_dynamics", "mass_matrix", "coriolis", "gravity", "coriolis_matrix", "regressor",
-             "base_regressor")
+FUNCTIONS = ("inverse_dynamics", "mass_matrix", "coriolis", "gravity", "bias", "coriolis_matrix", "regressor",
+             "base_regressor", "friction", "forward_dynamics", "mass_matrix_inverse", "inverse_dynamics_derivatives",
+             "forward_dynamics_derivatives", "link_poses", "tool_pose", "tool_jacobian", "tool_jacobian_local",
+             "tool_jacobian_dot_qd")
+"""The table's function order: gen.model's QUANTITIES, TERMS and EXTENSIONS (tests/test_results.py
+checks it covers every function a manifest records)."""
 
 
 def operation_rows(generated: Path) -> list[list]:
