@@ -8,6 +8,7 @@ numbers before printing a row per function."""
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 import types
@@ -74,7 +75,8 @@ def test_bench_prints_the_python_table(tmp_path):
     rows = [line.split() for line in result.stdout.splitlines() if line.startswith("planar2 ")]
     assert [row[1] for row in rows] == ["mass_matrix", "coriolis", "gravity", "bias", "inverse_dynamics",
                                         "coriolis_matrix", "regressor"]
-    assert all(len(row) >= 14 and all(float(value) > 0 for value in row[5:8]) for row in rows)
+    assert all(len(row) >= 14 and all(math.isfinite(float(value)) for value in row[2:14]) for row in rows), \
+        "a timing column is missing or not a number (timings are printed, never judged, by the tests)"
 
 
 def test_agreement_is_required_of_the_timed_functions_only(monkeypatch, capsys):
