@@ -49,7 +49,7 @@ def pinocchio_chain(urdf: Path, chain: list[str], locked: dict[str, float]) -> t
 
 
 def pinocchio_chain_values(model: pin.Model, joints: list[int], states: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """M, V, G, tau of the chain's joints (in `joints` order) at each state."""
+    """M, V, G, V + G (nonLinearEffects), tau of the chain's joints (in `joints` order) at each state."""
     data = model.createData()
     still = model.copy()
     still.gravity.linear = np.zeros(3)
@@ -60,7 +60,8 @@ def pinocchio_chain_values(model: pin.Model, joints: list[int], states: dict[str
         copy.gravity.linear = axis * np.linalg.norm(model.gravity.linear)
         turned.append((copy, copy.createData()))
     v = [model.joints[joint].idx_v for joint in joints]
-    values = {"mass_matrix": [], "coriolis": [], "gravity": [], "inverse_dynamics": [], "gravity_terms": []}
+    values = {"mass_matrix": [], "coriolis": [], "gravity": [], "bias": [], "inverse_dynamics": [],
+              "gravity_terms": []}
     for q_chain, qd_chain, qdd_chain in zip(states["q"], states["qd"], states["qdd"]):
         q, qd, qdd = pin.neutral(model), np.zeros(model.nv), np.zeros(model.nv)
         for joint, value in zip(joints, q_chain):
@@ -72,6 +73,7 @@ def pinocchio_chain_values(model: pin.Model, joints: list[int], states: dict[str
         values["gravity_terms"].append(max(np.linalg.norm(pin.computeGeneralizedGravity(copy, copy_data, q)[v])
                                            for copy, copy_data in turned))
         values["coriolis"].append(pin.rnea(still, still_data, q, qd, np.zeros(model.nv))[v])
+        values["bias"].append(pin.nonLinearEffects(model, data, q, qd)[v])
         values["inverse_dynamics"].append(pin.rnea(model, data, q, qd, qdd)[v])
     return {quantity: np.array(rows) for quantity, rows in values.items()}
 
@@ -95,7 +97,7 @@ def mjcf_from_urdf(urdf: Path, folder: Path) -> Path:
 
 def mujoco_chain_values(mjcf: Path, chain: list[str], locked: dict[str, float],
                         states: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """M (with armature), V, G, tau (mj_rne: without armature) of the chain's joints."""
+    """M (with armature), V, G, V + G (qfrc_bias), tau (mj_rne: without armature) of the chain's joints."""
     model = mujoco.MjModel.from_xml_path(str(mjcf))
     still = mujoco.MjModel.from_xml_path(str(mjcf))
     still.opt.gravity[:] = 0.0
@@ -111,7 +113,8 @@ def mujoco_chain_values(mjcf: Path, chain: list[str], locked: dict[str, float],
     dofs = [int(model.jnt_dofadr[j]) for j in ids]
     held = {int(model.jnt_qposadr[j]): value for name, value in locked.items()
             if (j := mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)) >= 0}
-    values = {"mass_matrix": [], "coriolis": [], "gravity": [], "inverse_dynamics": [], "gravity_terms": []}
+    values = {"mass_matrix": [], "coriolis": [], "gravity": [], "bias": [], "inverse_dynamics": [],
+              "gravity_terms": []}
     for q, qd, qdd in zip(states["q"], states["qd"], states["qdd"]):
         for d in (data, still_data, *(copy_data for _, copy_data in turned)):
             d.qpos[:] = model.qpos0
@@ -132,6 +135,7 @@ def mujoco_chain_values(mjcf: Path, chain: list[str], locked: dict[str, float],
         values["coriolis"].append(still_data.qfrc_bias[dofs].copy())
         data.qvel[dofs] = qd
         mujoco.mj_forward(model, data)
+        values["bias"].append(data.qfrc_bias[dofs].copy())
         data.qacc[:] = 0.0
         data.qacc[dofs] = qdd
         tau = np.zeros(model.nv)

@@ -169,7 +169,8 @@ def test_every_unit_but_the_last_of_a_group_is_filled_to_the_limit_and_the_parts
 def test_the_shipped_robots_keep_one_c_function_per_quantity():
     """The thesis' quantities of every shipped robot are C functions of NAME_dynamics.c; the
     Coriolis matrix and the regressors each in a unit of its own, as are the forward dynamics,
-    the derivatives and the kinematics (units of their groups, gen.emit.units.GROUPS)."""
+    the derivatives and the kinematics (units of their groups, gen.emit.units.GROUPS); a function
+    longer than the split threshold has `static` parts NAME_QUANTITY_partK beside it."""
     for manifest in sorted((REPOSITORY / "generated").glob("*/manifest.json")):
         folder, name = manifest.parent, manifest.parent.name
         functions = json.loads(manifest.read_text())["functions"]
@@ -180,7 +181,9 @@ def test_the_shipped_robots_keep_one_c_function_per_quantity():
         core = c_functions(texts[f"{name}_dynamics.c"])
         assert all(f"{name}_{quantity}" in core for quantity in QUANTITIES), folder
         names = [function for text in texts.values() for function in c_functions(text)]
-        assert sorted(names) == sorted(f"{name}_{q}" for q in functions)
+        parts = [function for function in names if re.search(r"_part\d+$", function)]
+        assert sorted(set(names) - set(parts)) == sorted(f"{name}_{q}" for q in functions)
+        assert {re.sub(r"_part\d+$", "", part) for part in parts} <= {f"{name}_{q}" for q in functions}
 
 
 def test_a_value_used_by_several_later_parts_is_stored_once_and_loaded_where_read():

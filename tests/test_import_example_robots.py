@@ -63,12 +63,13 @@ def scales(reference: dict[str, np.ndarray], states: dict[str, np.ndarray]) -> d
     the size of the terms it sums: V against max(||V||, ||M|| ||qd||^2) (V of two perpendicular
     axes through a spherical link is 0 up to round-off on either side), G against max(||G||,
     gravity_terms) (G of an arm whose axes are vertical is 0, or 1e-16 where the reference's
-    cos(pi/2) leaves 6e-17 of an axis along gravity)."""
+    cos(pi/2) leaves 6e-17 of an axis along gravity), V + G against the larger of the two."""
     norms = {quantity: np.sqrt((reference[quantity] ** 2).sum(axis=tuple(range(1, reference[quantity].ndim))))
              for quantity in QUANTITIES}
     velocity_terms = norms["mass_matrix"] * (states["qd"] ** 2).sum(axis=1)
     norms["coriolis"] = np.maximum(norms["coriolis"], velocity_terms)
     norms["gravity"] = np.maximum(norms["gravity"], reference["gravity_terms"])
+    norms["bias"] = np.maximum(norms["bias"], np.maximum(velocity_terms, reference["gravity_terms"]))
     return norms
 
 
