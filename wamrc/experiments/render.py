@@ -120,12 +120,10 @@ def main(args: argparse.Namespace) -> int:
     robot = load("wam7")
     rollout = run(experiment, robot, generated=load_generated(robot, None, "render"))
     indices = frame_indices(len(rollout.time), rollout.sample_time, args.fps)
-    written: dict[str, object] = {}
 
     def fill(staging: Path) -> None:
-        written["frames"] = render_frames(rollout.q, "wam7", staging / "frames", indices, args.width, args.height,
-                                          args.camera)
-        written["video"] = encode_video(staging / "frames", args.fps, staging / f"{experiment.name}.mp4")
+        render_frames(rollout.q, "wam7", staging / "frames", indices, args.width, args.height, args.camera)
+        encode_video(staging / "frames", args.fps, staging / f"{experiment.name}.mp4")
 
     out_dir = args.out / experiment.name
     try:
@@ -134,7 +132,7 @@ def main(args: argparse.Namespace) -> int:
         raise input_error("render", f"ffmpeg failed (exit status {error.returncode}); nothing written") from None
     except OSError as error:
         raise input_error("render", f"{out_dir}: --out: {error.strerror or error}") from None
-    video = out_dir / f"{experiment.name}.mp4" if written["video"] else None
-    print(f"wrote {len(written['frames'])} frames to {out_dir / 'frames'}/"
-          + (f" and {video}" if video else " (no ffmpeg on PATH: no MP4)"))
+    video = out_dir / f"{experiment.name}.mp4"
+    print(f"wrote {len(indices)} frames to {out_dir / 'frames'}/"
+          + (f" and {video}" if video.is_file() else " (no ffmpeg on PATH: no MP4)"))
     return 0
