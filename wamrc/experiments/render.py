@@ -69,11 +69,11 @@ def render_frames(q: np.ndarray, robot_name: str, out_dir: Path, indices: np.nda
                           "try MUJOCO_GL=egl, or MUJOCO_GL=osmesa with libosmesa6 installed") from None
     paths = []
     with renderer:
-        for number, index in enumerate(indices):
+        for frame, index in enumerate(indices):
             plant.data.qpos[:] = q[index]
             mujoco.mj_kinematics(plant.model, plant.data)
             renderer.update_scene(plant.data, camera=view)
-            path = out_dir / f"frame{number:05d}.png"
+            path = out_dir / f"frame{frame:05d}.png"
             Image.fromarray(renderer.render()).save(path)
             paths.append(path)
     return paths
