@@ -21,7 +21,6 @@ written; --allow-unbounded: 0), or the rollout diverged (one line, nothing writt
 from __future__ import annotations
 
 import argparse
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -31,7 +30,7 @@ from wamrc.dynamics.generated import GeneratedCodeError
 from wamrc.experiments.outputs import report
 from wamrc.experiments.runner import ENGINES, Resolved, Rollout, check_engine, resolve, simulate
 from wamrc.experiments.schema import ExperimentError, load_experiment, shipped_experiments
-from wamrc.experiments.verdict import EXIT_UNBOUNDED, certificates
+from wamrc.experiments.verdict import EXIT_UNBOUNDED, certificates, diverged
 from wamrc.plant.closed_loop import DivergedError
 from wamrc.plant.mjcf import PlantError
 
@@ -94,9 +93,7 @@ def main(args: argparse.Namespace) -> int:
         raise input_error(COMMAND, f"--generated: {error}" if isinstance(error, GeneratedCodeError) else str(error)) \
             from None
     except DivergedError as error:
-        print(f"python -m wamrc {COMMAND}: unbounded: {spec.name}: {error}; nothing written (exit {EXIT_UNBOUNDED})",
-              file=sys.stderr)
-        return EXIT_UNBOUNDED
+        return diverged(COMMAND, spec.name, error)
     extra = {"resolved": resolved_document(resolved, rollout), "certificates": [loop.describe() for loop in loops]}
     figures, lines = None, ()
     if spec.reference.cartesian is not None:

@@ -23,6 +23,7 @@ results: one line, EXIT_UNBOUNDED, always.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,14 @@ from wamrc.experiments.runner import BOUND, Resolved, Rollout, loop_as_built
 
 EXIT_UNBOUNDED = 3
 """The exit status of a run that is not bounded, diverged or reached a joint limit."""
+
+
+def diverged(command: str, what: object, error: Exception) -> int:
+    """A rollout MuJoCo could not continue has no results: one `unbounded` line on stderr naming
+    `what` (the experiment, or the file that was to be written) and EXIT_UNBOUNDED."""
+    print(f"python -m wamrc {command}: unbounded: {what}: {error}; nothing written (exit {EXIT_UNBOUNDED})",
+          file=sys.stderr)
+    return EXIT_UNBOUNDED
 
 
 @dataclass(frozen=True)

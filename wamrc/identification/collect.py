@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -53,7 +52,7 @@ from wamrc.control.linearization import DESCRIPTIONS
 from wamrc.experiments.imperfections import STREAMS, Imperfections
 from wamrc.experiments.runner import Rollout, resolve, simulate
 from wamrc.experiments.schema import ControllerSpec, ExperimentError, ExperimentSpec, PlantSpec, ReferenceSpec
-from wamrc.experiments.verdict import EXIT_UNBOUNDED
+from wamrc.experiments.verdict import diverged
 from wamrc.identification.excitation import ExcitationError, load_excitation
 from wamrc.identification.log import write_log
 from wamrc.identification.robot_file import load_robot
@@ -237,9 +236,7 @@ def main(args: argparse.Namespace) -> int:
     except (ExcitationError, ExperimentError, PlantError) as error:
         raise input_error("collect", str(error)) from None
     except DivergedError as error:
-        print(f"python -m wamrc collect: unbounded: {args.out}: {error}; nothing written (exit {EXIT_UNBOUNDED})",
-              file=sys.stderr)
-        return EXIT_UNBOUNDED
+        return diverged("collect", args.out, error)
     for warning in limit_warnings(collection.rollout):
         warn("collect", f"{args.out}: {warning}")
     try:
